@@ -1,0 +1,133 @@
+"""The typer application object and shared CLI helpers (no numerics here)."""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
+import typer
+
+app = typer.Typer(
+    name="rattlediag",
+    help=(
+        "Neutral gear rattle at diesel idle: engine forcing, rattle models, sound and diagnostics.\n\n"
+        "Exit status: 0 success, 2 bad input (one 'error: ...' line), 1 internal fault."
+    ),
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+    rich_markup_mode=None,
+    context_settings={"help_option_names": ["-h", "--help"]},
+)
+
+config_app = typer.Typer(help="Show the embedded default configuration.", no_args_is_help=True)
+app.add_typer(config_app, name="config")
+
+
+class _State:
+    debug: bool = bool(os.environ.get("RATTLEDIAG_DEBUG"))
+
+
+state = _State()
+
+
+def _version(value: bool) -> None:
+    if value:
+        from .. import __version__
+
+        typer.echo(f"rattlediag {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    debug: bool = typer.Option(False, "--debug", help="Show tracebacks of errors."),
+    version: bool = typer.Option(
+        False, "--version", callback=_version, is_eager=True, help="Print the version and exit."
+    ),
+) -> None:
+    if debug:
+        state.debug = True
+
+
+# --------------------------------------------------------------------------- #
+# helpers used by the command modules
+# --------------------------------------------------------------------------- #
+CONFIG_ARG_HELP = (
+    "TOML file merged over the embedded default configuration (see 'rattlediag config show'). "
+    "Left out: the default."
+)
+JSON_HELP = "Print exactly one JSON document on stdout (logs and progress go to stderr)."
+OUT_HELP = "Write artefacts (CSV, PNG, WAV, JSON) into this folder, creating it."
+
+
+def load_config(path: Path | None):
+    """Load CONFIG (or the default) and register it as an input file."""
+    from .. import config
+    from .._files import register_input
+
+    if path is not None:
+        register_input(path)
+    return config.load(path)
+
+
+def emit_json(obj: Any) -> None:
+    """Write one JSON document to stdout."""
+    from .._files import json_dumps
+
+    sys.stdout.write(json_dumps(obj) + "\n")
+    sys.stdout.flush()
+
+
+def out_dir(path: Path | None) -> Path | None:
+    """Create the --out folder if given."""
+    if path is None:
+        return None
+    from .._files import ensure_out_dir
+
+    return ensure_out_dir(path)
+
+
+def stderr_console():
+    """A rich console on stderr for tables, logs and progress."""
+    from rich.console import Console
+
+    return Console(stderr=True, highlight=False)
+
+
+def progress(total: int, description: str, *, enabled: bool = True):
+    """A rich progress bar on stderr (transient); use as a context manager.
+
+    Returns ``(progress, task_id)``; call ``progress.advance(task_id)``.
+    """
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+    p = Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeRemainingColumn(),
+        console=stderr_console(),
+        transient=True,
+        disable=not enabled,
+    )
+    return p
+
+
+def parse_speeds(spec: str) -> list[float]:
+    """Parse ``A:B:STEP`` (inclusive) into a list of speeds [rpm]."""
+    from ..errors import ParameterError
+
+    parts = spec.split(":")
+    try:
+        a, b, step = (float(x) for x in parts)
+    except ValueError:
+        raise ParameterError(f"--speeds {spec!r} must be A:B:STEP (numbers, rpm)") from None
+    if not (a > 0 and b >= a and step > 0):
+        raise ParameterError(f"--speeds {spec!r} needs 0 < A <= B and STEP > 0")
+    n = int((b - a) / step + 1e-9) + 1
+    if n > 100000:
+        raise ParameterError(f"--speeds {spec!r} gives {n} points; at most 100000")
+    return [a + i * step for i in range(n)]

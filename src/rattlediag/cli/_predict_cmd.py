@@ -1,0 +1,13 @@
+"""`rattlediag predict` (placeholder until its issue lands)."""
+
+from __future__ import annotations
+
+import typer
+
+from ._app import app
+
+
+@app.command("predict", context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
+def predict_cmd(ctx: typer.Context) -> None:
+    """Not yet available."""
+    typer.echo("rattlediag predict: not yet available", err=True)

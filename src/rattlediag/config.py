@@ -1,0 +1,679 @@
+"""Configuration: frozen dataclasses with SI units, loaded from TOML.
+
+The embedded default configuration *is* the set of dataclass defaults below: a
+four-cylinder passenger-car diesel at idle with the gearbox in neutral.  A user
+TOML file is merged over it: keys it leaves out keep the default, keys the
+default does not know are an error (:class:`~rattlediag.errors.ConfigError`
+naming the key path and the valid keys).  Every field carries its range in its
+metadata and is checked when the dataclass is built, so an invalid value can
+never reach the numerics.
+
+Keys that are not in SI base units carry the unit as a suffix
+(``speed_rpm``, ``p_max_bar``, ``angle_deg``).
+
+Functions
+---------
+load(path=None)      -> Config   (None: the embedded default)
+loads(text, base_dir=None) -> Config
+dumps(cfg)           -> str (TOML with a comment per key)
+to_dict(cfg), from_dict(data)
+replace(cfg, "engine.speed_rpm", 900.0) -> Config (dotted-path replace, validated)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .errors import ConfigError, DataFileError
+
+__all__ = [
+    "Config",
+    "EngineConfig",
+    "VariationConfig",
+    "DrivelineConfig",
+    "ClutchConfig",
+    "LooseGearConfig",
+    "ImpactConfig",
+    "ModeConfig",
+    "TransferPathConfig",
+    "RenderConfig",
+    "PredictConfig",
+    "CalibrationConfig",
+    "AnalysisConfig",
+    "load",
+    "loads",
+    "dumps",
+    "to_dict",
+    "from_dict",
+    "replace",
+    "default",
+]
+
+
+# --------------------------------------------------------------------------- #
+# field helper
+# --------------------------------------------------------------------------- #
+def param(
+    default: Any = dataclasses.MISSING,
+    *,
+    doc: str,
+    gt: float | None = None,
+    ge: float | None = None,
+    lt: float | None = None,
+    le: float | None = None,
+    choices: tuple | None = None,
+    path: bool = False,
+    default_factory: Any = dataclasses.MISSING,
+):
+    """A dataclass field with a docstring, a range and optional choices.
+
+    ``gt``/``ge``/``lt``/``le`` bound the value (for tuples: every element).
+    ``path=True`` marks a file path that is resolved relative to the config file.
+    """
+    meta = dict(doc=doc, gt=gt, ge=ge, lt=lt, le=le, choices=choices, path=path)
+    if default_factory is not dataclasses.MISSING:
+        return field(default_factory=default_factory, metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+def _range_text(meta: dict) -> str:
+    parts = []
+    if meta.get("gt") is not None:
+        parts.append(f"> {meta['gt']:g}")
+    if meta.get("ge") is not None:
+        parts.append(f">= {meta['ge']:g}")
+    if meta.get("lt") is not None:
+        parts.append(f"< {meta['lt']:g}")
+    if meta.get("le") is not None:
+        parts.append(f"<= {meta['le']:g}")
+    if meta.get("choices"):
+        parts.append("one of " + ", ".join(repr(c) for c in meta["choices"]))
+    return " and ".join(parts)
+
+
+def _check_number(keypath: str, value: float, meta: dict) -> None:
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ConfigError(f"{keypath}={value} must be finite")
+    bad = (
+        (meta.get("gt") is not None and not value > meta["gt"])
+        or (meta.get("ge") is not None and not value >= meta["ge"])
+        or (meta.get("lt") is not None and not value < meta["lt"])
+        or (meta.get("le") is not None and not value <= meta["le"])
+    )
+    if bad:
+        raise ConfigError(f"{keypath}={value!r} is out of range: must be {_range_text(meta)}")
+
+
+def _validate_fields(obj: Any, prefix: str) -> None:
+    """Check every field of a config dataclass against its metadata."""
+    hints = typing.get_type_hints(type(obj))
+    for f in dataclasses.fields(obj):
+        keypath = f"{prefix}.{f.name}" if prefix else f.name
+        value = getattr(obj, f.name)
+        _check_type(keypath, value, hints[f.name])
+        meta = f.metadata
+        if meta.get("choices") and value not in meta["choices"]:
+            raise ConfigError(
+                f"{keypath}={value!r} is not allowed: must be {_range_text({'choices': meta['choices']})}"
+            )
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            _check_number(keypath, value, meta)
+        elif isinstance(value, tuple):
+            for i, v in enumerate(value):
+                if isinstance(v, (int, float)) and not isinstance(v, bool):
+                    _check_number(f"{keypath}[{i}]", v, meta)
+
+
+def _type_name(tp: Any) -> str:
+    origin = typing.get_origin(tp)
+    if origin is tuple:
+        (inner, *_rest) = typing.get_args(tp)
+        return f"list of {_type_name(inner)}"
+    if dataclasses.is_dataclass(tp):
+        return "table"
+    return {float: "number", int: "integer", bool: "boolean", str: "string"}.get(tp, str(tp))
+
+
+def _check_type(keypath: str, value: Any, tp: Any) -> None:
+    origin = typing.get_origin(tp)
+    if origin is tuple:
+        if not isinstance(value, tuple):
+            raise ConfigError(f"{keypath} must be a {_type_name(tp)}, got {value!r}")
+        inner = typing.get_args(tp)[0]
+        for i, v in enumerate(value):
+            _check_type(f"{keypath}[{i}]", v, inner)
+        return
+    if dataclasses.is_dataclass(tp):
+        if not isinstance(value, tp):
+            raise ConfigError(f"{keypath} must be a table")
+        return
+    ok = {
+        float: lambda v: isinstance(v, (int, float)) and not isinstance(v, bool),
+        int: lambda v: isinstance(v, int) and not isinstance(v, bool),
+        bool: lambda v: isinstance(v, bool),
+        str: lambda v: isinstance(v, str),
+    }[tp](value)
+    if not ok:
+        raise ConfigError(f"{keypath} must be a {_type_name(tp)}, got {value!r}")
+
+
+class _Section:
+    """Mixin: validate every field on construction."""
+
+    _prefix: typing.ClassVar[str] = ""
+
+    def __post_init__(self) -> None:
+        # numbers given as int where float is expected are stored as float
+        hints = typing.get_type_hints(type(self))
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if hints[f.name] is float and isinstance(v, int) and not isinstance(v, bool):
+                object.__setattr__(self, f.name, float(v))
+            if typing.get_origin(hints[f.name]) is tuple and isinstance(v, list):
+                v = tuple(v)
+                object.__setattr__(self, f.name, v)
+            if typing.get_args(hints[f.name])[:1] == (float,) and isinstance(v, tuple):
+                object.__setattr__(
+                    self,
+                    f.name,
+                    tuple(float(x) if isinstance(x, int) and not isinstance(x, bool) else x for x in v),
+                )
+        _validate_fields(self, self._prefix)
+        self._check()
+
+    def _check(self) -> None:
+        """Cross-field checks; overridden by sections that need them."""
+
+
+_dc = dataclass(frozen=True, kw_only=True)
+
+
+# --------------------------------------------------------------------------- #
+# sections
+# --------------------------------------------------------------------------- #
+@_dc
+class VariationConfig(_Section):
+    """Cycle-to-cycle and cylinder-to-cylinder scatter (absolute standard deviations)."""
+
+    _prefix: typing.ClassVar[str] = "engine.variation"
+    seed: int = param(0, doc="seed of the random generator (identical seeds give identical results)", ge=0)
+    cycles: int = param(20, doc="engine cycles generated", ge=1, le=1_000_000)
+    n_compression_sd: float = param(0.0, doc="standard deviation of the compression exponent n1", ge=0, le=0.2)
+    n_expansion_sd: float = param(0.0, doc="standard deviation of the expansion exponent n2", ge=0, le=0.2)
+    pressure_rise_ratio_sd: float = param(
+        0.0, doc="standard deviation of the pressure-rise ratio lambda_p", ge=0, le=1.0
+    )
+
+
+@_dc
+class EngineConfig(_Section):
+    """Diesel engine: geometry, elementary cycle (REFERENCE §4), speed."""
+
+    _prefix: typing.ClassVar[str] = "engine"
+    cylinders: int = param(4, doc="number of cylinders", ge=1, le=8)
+    strokes: int = param(4, doc="4-stroke or 2-stroke", choices=(4, 2))
+    firing_order: tuple[int, ...] = param((1, 3, 4, 2), doc="firing order, a permutation of 1..cylinders")
+    bore_m: float = param(0.092, doc="cylinder bore [m]", gt=0.01, le=1.0)
+    stroke_m: float = param(0.094, doc="piston stroke [m]", gt=0.01, le=2.0)
+    rod_ratio: float = param(0.3, doc="crank radius / connecting-rod length lambda", gt=0, lt=1)
+    compression_ratio: float = param(17.0, doc="compression ratio epsilon_c", gt=1, le=40)
+    speed_rpm: float = param(800.0, doc="engine speed [rpm]", gt=0, le=10000)
+    intake_pressure_bar: float = param(0.98, doc="intake pressure p_a [bar]", gt=0, le=10)
+    exhaust_pressure_bar: float = param(1.05, doc="exhaust pressure p_r [bar]", gt=0, le=10)
+    pressure_rise_ratio: float = param(
+        1.3, doc="lambda_p = p4/p3, constant-volume part of combustion", ge=1, le=5
+    )
+    pre_expansion_ratio: float = param(1.1, doc="rho, constant-pressure part of combustion", ge=1, le=5)
+    n_compression: float = param(1.36, doc="polytropic exponent of compression n1", gt=1, le=1.67)
+    n_expansion: float = param(1.25, doc="polytropic exponent of expansion n2", gt=1, le=1.67)
+    crankcase_pressure_bar: float = param(1.0, doc="crankcase pressure p_cc [bar]", ge=0, le=10)
+    reciprocating_mass_kg: float = param(1.2, doc="reciprocating mass per cylinder [kg]", ge=0, le=100)
+    include_inertia: bool = param(True, doc="add the reciprocating-inertia torque")
+    fourier_terms: int = param(16, doc="terms of the Fourier series of the total torque", ge=1, le=200)
+    pressure_trace_csv: str = param(
+        "",
+        doc="measured cylinder pressure (crank_angle_deg,pressure_bar over 0..720) replacing the model; '' = none",
+        path=True,
+    )
+    variation: VariationConfig = param(default_factory=VariationConfig, doc="scatter")
+
+    def _check(self) -> None:
+        if sorted(self.firing_order) != list(range(1, self.cylinders + 1)):
+            raise ConfigError(
+                f"engine.firing_order={list(self.firing_order)} must be a permutation of 1..{self.cylinders}"
+            )
+
+
+@_dc
+class ClutchConfig(_Section):
+    """Dual-stage dry clutch damper (REFERENCE §3.2)."""
+
+    _prefix: typing.ClassVar[str] = "clutch"
+    stage1_stiffness_Nm_per_rad: float = param(10.0, doc="pre-damper stiffness k_c1 [N m/rad]", gt=0)
+    stage2_stiffness_Nm_per_rad: float = param(1000.0, doc="main-stage stiffness k_c2 [N m/rad]", gt=0)
+    transition_angle_deg: float = param(3.0, doc="stage-1 travel phi_1 [deg]", gt=0, le=45)
+    stage1_hysteresis_Nm: float = param(0.3, doc="stage-1 dry-friction hysteresis H_c1 [N m]", ge=0)
+    stage2_hysteresis_Nm: float = param(8.0, doc="stage-2 dry-friction hysteresis H_c2 [N m]", ge=0)
+    stage1_damping_Nm_s_per_rad: float = param(0.02, doc="stage-1 viscous damping c_c1 [N m s/rad]", ge=0)
+    stage2_damping_Nm_s_per_rad: float = param(0.5, doc="stage-2 viscous damping c_c2 [N m s/rad]", ge=0)
+    second_stage_hysteresis: bool = param(True, doc="apply H_c2 in stage 2 (else H_c1 throughout)")
+    smoothing_velocity_rad_per_s: float = param(
+        0.01, doc="v0 of the friction regularisation tanh(v/v0) [rad/s]", gt=0
+    )
+
+
+@_dc
+class LooseGearConfig(_Section):
+    """One loose gear pair on the input shaft: driver gear (lumped in I3) and loose gear."""
+
+    _prefix: typing.ClassVar[str] = "loose_gears[]"
+    name: str = param("gear", doc="label")
+    module_mm: float = param(2.0, doc="normal module [mm]", gt=0, le=50)
+    teeth_driver: int = param(20, doc="teeth of the gear on the input shaft", ge=6, le=400)
+    teeth_loose: int = param(40, doc="teeth of the loose gear", ge=6, le=400)
+    pressure_angle_deg: float = param(20.0, doc="pressure angle [deg]", gt=5, lt=45)
+    addendum_coefficient: float = param(1.0, doc="addendum / module", gt=0, le=2)
+    face_width_m: float = param(0.015, doc="face width [m]", gt=0, le=1)
+    inertia_kg_m2: float = param(1.0e-3, doc="loose-gear inertia I4 [kg m^2]", gt=0)
+    backlash_m: float = param(1.0e-4, doc="circumferential backlash on the line of action [m]", gt=0, le=0.01)
+    drag_torque_Nm: float = param(0.02, doc="constant drag torque T_d0 on the loose gear [N m]", ge=0)
+    drag_coefficient_Nm_s_per_rad: float = param(
+        1.0e-5, doc="speed-proportional drag c_h (on the vibration velocity) [N m s/rad]", ge=0
+    )
+    restitution: float = param(0.5, doc="coefficient of restitution of the tooth impacts", ge=0, le=1)
+    mesh_stiffness_N_per_m: float = param(3.0e8, doc="mean mesh stiffness k_g [N/m]", gt=0)
+    pitch_deviation_m: tuple[float, ...] = param(
+        (), doc="single-pitch deviation per loose-gear tooth [m], repeating each revolution; [] = none"
+    )
+
+    def _check(self) -> None:
+        if self.pitch_deviation_m and len(self.pitch_deviation_m) != self.teeth_loose:
+            raise ConfigError(
+                f"loose_gears[].pitch_deviation_m has {len(self.pitch_deviation_m)} values, "
+                f"expected one per tooth ({self.teeth_loose}) or none"
+            )
+
+
+@_dc
+class DrivelineConfig(_Section):
+    """4-DOF driveline: flywheel, clutch hub, input shaft, input gear (REFERENCE §3)."""
+
+    _prefix: typing.ClassVar[str] = "driveline"
+    flywheel_inertia_kg_m2: float = param(0.2, doc="flywheel + engine inertia I1 [kg m^2]", gt=0)
+    hub_inertia_kg_m2: float = param(0.004, doc="clutch hub / input shaft inertia I2 [kg m^2]", gt=0)
+    shaft_stiffness_Nm_per_rad: float = param(5000.0, doc="input shaft stiffness k_s [N m/rad]", gt=0)
+    shaft_damping_Nm_s_per_rad: float = param(0.2, doc="input shaft damping c_s [N m s/rad]", ge=0)
+    input_gear_inertia_kg_m2: float = param(
+        0.004, doc="input gear I3, equivalent of all gears behind it [kg m^2]", gt=0
+    )
+    input_drag_torque_Nm: float = param(0.2, doc="constant drag torque on the input gear T_d3 [N m]", ge=0)
+    input_drag_coefficient_Nm_s_per_rad: float = param(
+        1.0e-4, doc="speed-proportional drag on the input gear [N m s/rad]", ge=0
+    )
+    excitation: str = param(
+        "direct", doc="engine torque used: the model's direct torque, its Fourier form, or random cycles",
+        choices=("direct", "fourier", "random"),
+    )
+    duration_s: float = param(2.0, doc="simulated time after the transient [s]", gt=0, le=3600)
+    transient_s: float = param(1.0, doc="simulated and discarded before results [s]", ge=0, le=3600)
+    sample_rate_Hz: float = param(20000.0, doc="rate of the returned histories [Hz]", gt=0, le=1e6)
+    rtol: float = param(1e-8, doc="relative tolerance of the integrator", gt=0, lt=1)
+
+
+@_dc
+class ImpactConfig(_Section):
+    """Impact model (free gear in its backlash) driven from the configuration."""
+
+    _prefix: typing.ClassVar[str] = "impact"
+    gear: int = param(0, doc="index into loose_gears of the gear modelled", ge=0)
+    driver: str = param(
+        "engine",
+        doc="driver motion: 'engine' (equivalent system driven by the engine torque) or 'harmonic'",
+        choices=("engine", "harmonic"),
+    )
+    amplitude_m: float = param(4.0e-5, doc="harmonic driver amplitude X1 on the line of action [m]", gt=0)
+    frequency_Hz: float = param(26.6667, doc="harmonic driver frequency [Hz]", gt=0)
+    cycles: int = param(400, doc="forcing cycles simulated", ge=1)
+    transient_cycles: int = param(100, doc="forcing cycles discarded before events are reported", ge=0)
+
+    def _check(self) -> None:
+        if self.transient_cycles >= self.cycles:
+            raise ConfigError(
+                f"impact.transient_cycles={self.transient_cycles} must be less than impact.cycles={self.cycles}"
+            )
+
+
+@_dc
+class ModeConfig(_Section):
+    """One housing mode of the transfer path."""
+
+    _prefix: typing.ClassVar[str] = "transfer_path.modes[]"
+    frequency_Hz: float = param(1000.0, doc="natural frequency [Hz]", gt=0, le=40000)
+    damping_ratio: float = param(0.02, doc="modal damping ratio", gt=0, lt=1)
+    participation: float = param(1.0, doc="relative participation (weight)", ge=0)
+
+
+_DEFAULT_MODES = (
+    ModeConfig(frequency_Hz=620.0, damping_ratio=0.03, participation=0.5),
+    ModeConfig(frequency_Hz=1150.0, damping_ratio=0.025, participation=0.8),
+    ModeConfig(frequency_Hz=1850.0, damping_ratio=0.02, participation=1.0),
+    ModeConfig(frequency_Hz=2700.0, damping_ratio=0.02, participation=1.0),
+    ModeConfig(frequency_Hz=3600.0, damping_ratio=0.018, participation=0.8),
+    ModeConfig(frequency_Hz=4900.0, damping_ratio=0.015, participation=0.6),
+    ModeConfig(frequency_Hz=6400.0, damping_ratio=0.015, participation=0.4),
+    ModeConfig(frequency_Hz=7900.0, damping_ratio=0.012, participation=0.25),
+)
+
+
+@_dc
+class TransferPathConfig(_Section):
+    """From impact forces to sound pressure at the listener."""
+
+    _prefix: typing.ClassVar[str] = "transfer_path"
+    distance_m: float = param(1.0, doc="listener distance from the gearbox [m]", gt=0, le=100)
+    radiating_area_m2: float = param(0.12, doc="radiating housing area [m^2]", gt=0, le=100)
+    radiation_efficiency: float = param(0.3, doc="radiation efficiency sigma", gt=0, le=1)
+    modes: tuple[ModeConfig, ...] = param(_DEFAULT_MODES, doc="housing modes")
+    impulse_response_wav: str = param("", doc="measured impulse response [Pa/N/s] replacing the modes; ''", path=True)
+    frf_csv: str = param("", doc="measured FRF (f_Hz,re,im) [Pa/N] replacing the modes; ''", path=True)
+
+
+@_dc
+class RenderConfig(_Section):
+    """Audio rendering."""
+
+    _prefix: typing.ClassVar[str] = "render"
+    sample_rate_Hz: float = param(48000.0, doc="audio sample rate [Hz]", ge=16000, le=384000)
+    duration_s: float = param(5.0, doc="rendered duration [s]", gt=0, le=3600)
+    model: str = param("impact", doc="model that drives the rendering", choices=("impact", "driveline"))
+    engine_noise: bool = param(True, doc="mix in engine noise (firing orders, combustion noise)")
+    engine_noise_level_dBA: float = param(72.0, doc="engine noise level at the listener [dB(A)]", ge=0, le=140)
+    seed: int = param(0, doc="seed for the engine-noise generator", ge=0)
+
+
+@_dc
+class PredictConfig(_Section):
+    """Operating points of `rattlediag predict`."""
+
+    _prefix: typing.ClassVar[str] = "predict"
+    speeds_rpm: tuple[float, ...] = param(
+        (700.0, 750.0, 800.0, 850.0, 900.0), doc="engine speeds of the operating points [rpm]", gt=0, le=10000
+    )
+    model: str = param("impact", doc="model used", choices=("impact", "driveline", "both"))
+
+
+@_dc
+class CalibrationConfig(_Section):
+    """Noise-level mapping L = k log10(P_R/P0) + K (REFERENCE §1.4)."""
+
+    _prefix: typing.ClassVar[str] = "calibration"
+    slope_dB_per_decade: float = param(10.0, doc="k", gt=0, le=100)
+    offset_dB: float = param(0.0, doc="K [dB]; with source='physical' it is computed", ge=-200, le=300)
+    reference_power_W: float = param(1.0e-12, doc="P0 [W]", gt=0)
+    source: str = param(
+        "physical", doc="'physical' (radiation model) or 'fitted' (from rattlediag calibrate)",
+        choices=("physical", "fitted"),
+    )
+
+
+@_dc
+class AnalysisConfig(_Section):
+    """Diagnostics of recorded and synthesised signals."""
+
+    _prefix: typing.ClassVar[str] = "analysis"
+    n_fft: int = param(8192, doc="FFT length of spectrograms", ge=64, le=1 << 20)
+    hop: int = param(2048, doc="hop between frames [samples]", ge=1)
+    band_low_Hz: float = param(1000.0, doc="lower edge of the impact (housing-resonance) band [Hz]", gt=0)
+    band_high_Hz: float = param(8000.0, doc="upper edge of the impact band [Hz]", gt=0)
+    min_rpm: float = param(400.0, doc="lowest engine speed searched by the rpm estimator [rpm]", gt=0)
+    max_rpm: float = param(6000.0, doc="highest engine speed searched [rpm]", gt=0)
+
+    def _check(self) -> None:
+        if self.band_high_Hz <= self.band_low_Hz:
+            raise ConfigError(
+                f"analysis.band_high_Hz={self.band_high_Hz} must exceed analysis.band_low_Hz={self.band_low_Hz}"
+            )
+        if self.max_rpm <= self.min_rpm:
+            raise ConfigError(f"analysis.max_rpm={self.max_rpm} must exceed analysis.min_rpm={self.min_rpm}")
+
+
+@_dc
+class Config(_Section):
+    """The whole configuration."""
+
+    engine: EngineConfig = param(default_factory=EngineConfig, doc="engine")
+    driveline: DrivelineConfig = param(default_factory=DrivelineConfig, doc="driveline")
+    clutch: ClutchConfig = param(default_factory=ClutchConfig, doc="clutch")
+    loose_gears: tuple[LooseGearConfig, ...] = param(
+        (LooseGearConfig(name="3rd"),), doc="loose gear pairs on the driven shaft"
+    )
+    impact: ImpactConfig = param(default_factory=ImpactConfig, doc="impact model")
+    transfer_path: TransferPathConfig = param(default_factory=TransferPathConfig, doc="transfer path")
+    render: RenderConfig = param(default_factory=RenderConfig, doc="rendering")
+    predict: PredictConfig = param(default_factory=PredictConfig, doc="prediction")
+    calibration: CalibrationConfig = param(default_factory=CalibrationConfig, doc="calibration")
+    analysis: AnalysisConfig = param(default_factory=AnalysisConfig, doc="analysis")
+
+    def _check(self) -> None:
+        if not self.loose_gears:
+            raise ConfigError("loose_gears must list at least one gear pair")
+        if self.impact.gear >= len(self.loose_gears):
+            raise ConfigError(
+                f"impact.gear={self.impact.gear} is out of range: there are {len(self.loose_gears)} loose gears"
+            )
+
+    @property
+    def gear(self) -> LooseGearConfig:
+        """The loose gear selected by ``impact.gear``."""
+        return self.loose_gears[self.impact.gear]
+
+
+# --------------------------------------------------------------------------- #
+# building from dicts (merge over defaults)
+# --------------------------------------------------------------------------- #
+def _section_type(tp: Any) -> Any | None:
+    """The dataclass type of a table or array-of-tables field, else None."""
+    if dataclasses.is_dataclass(tp):
+        return tp
+    if typing.get_origin(tp) is tuple:
+        inner = typing.get_args(tp)[0]
+        if dataclasses.is_dataclass(inner):
+            return inner
+    return None
+
+
+def _build(cls: type, data: dict, base: Any, keypath: str, base_dir: Path | None) -> Any:
+    """Build ``cls`` from ``data`` merged over the instance ``base``."""
+    if not isinstance(data, dict):
+        raise ConfigError(f"[{keypath or 'top level'}] must be a table, got {data!r}")
+    hints = typing.get_type_hints(cls)
+    names = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = [k for k in data if k not in names]
+    if unknown:
+        where = f"[{keypath}]" if keypath else "the top level"
+        raise ConfigError(
+            f"unknown key '{_join(keypath, unknown[0])}'; valid keys in {where}: {', '.join(names)}"
+        )
+    kwargs = {}
+    for name, f in names.items():
+        kp = _join(keypath, name)
+        tp = hints[name]
+        current = getattr(base, name)
+        if name not in data:
+            kwargs[name] = current
+            continue
+        value = data[name]
+        sub = _section_type(tp)
+        if sub is not None and dataclasses.is_dataclass(tp):
+            kwargs[name] = _build(sub, value, current, kp, base_dir)
+        elif sub is not None:  # array of tables: replaces the default list; items from item defaults
+            if not isinstance(value, list):
+                raise ConfigError(f"{kp} must be an array of tables ([[{kp}]])")
+            kwargs[name] = tuple(
+                _build(sub, item, sub(), f"{kp}[{i}]", base_dir) for i, item in enumerate(value)
+            )
+        else:
+            if isinstance(value, list):
+                value = tuple(value)
+            if f.metadata.get("path") and isinstance(value, str) and value and base_dir is not None:
+                p = Path(value)
+                if not p.is_absolute():
+                    value = str((base_dir / p).resolve())
+            kwargs[name] = value
+    try:
+        return _with_prefix(cls, keypath, kwargs)
+    except ConfigError:
+        raise
+    except TypeError as exc:  # pragma: no cover - defensive
+        raise ConfigError(f"[{keypath}]: {exc}") from None
+
+
+def _with_prefix(cls: type, keypath: str, kwargs: dict) -> Any:
+    """Construct while error messages carry the actual key path (e.g. loose_gears[1])."""
+    try:
+        return cls(**kwargs)
+    except ConfigError as exc:
+        msg = str(exc)
+        generic = getattr(cls, "_prefix", "")
+        if generic and keypath and generic != keypath:
+            msg = msg.replace(generic + ".", keypath + ".")
+        raise ConfigError(msg) from None
+
+
+def _join(prefix: str, name: str) -> str:
+    return f"{prefix}.{name}" if prefix else name
+
+
+def default() -> Config:
+    """The embedded default configuration."""
+    return Config()
+
+
+def from_dict(data: dict, *, base: Config | None = None, base_dir: Path | None = None) -> Config:
+    """Build a :class:`Config` from a nested dict merged over ``base`` (default: the embedded one)."""
+    return _build(Config, data, base if base is not None else Config(), "", base_dir)
+
+
+def loads(text: str, *, base_dir: Path | None = None, source: str = "<string>") -> Config:
+    """Parse TOML text merged over the embedded default."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{source}: invalid TOML: {exc}") from None
+    return from_dict(data, base_dir=base_dir)
+
+
+def load(path: str | Path | None = None) -> Config:
+    """Load a TOML config file merged over the embedded default; ``None`` gives the default."""
+    if path is None:
+        return Config()
+    p = Path(path)
+    if not p.is_file():
+        raise DataFileError(f"config file {str(p)!r} does not exist")
+    try:
+        text = p.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise DataFileError(f"config file {str(p)!r} cannot be read: {exc}") from None
+    return loads(text, base_dir=p.resolve().parent, source=str(p))
+
+
+def to_dict(cfg: Any) -> dict:
+    """Nested dict of plain TOML/JSON types (tuples become lists)."""
+    out = {}
+    for f in dataclasses.fields(cfg):
+        v = getattr(cfg, f.name)
+        if dataclasses.is_dataclass(v):
+            out[f.name] = to_dict(v)
+        elif isinstance(v, tuple):
+            out[f.name] = [to_dict(x) if dataclasses.is_dataclass(x) else x for x in v]
+        else:
+            out[f.name] = v
+    return out
+
+
+def replace(cfg: Config, keypath: str, value: Any) -> Config:
+    """Return a copy of ``cfg`` with the dotted ``keypath`` set to ``value`` (validated).
+
+    ``replace(cfg, "engine.speed_rpm", 900.0)``; array items as ``"loose_gears.0.backlash_m"``.
+    """
+    parts = keypath.split(".")
+
+    def rec(obj: Any, parts: list[str]) -> Any:
+        head, rest = parts[0], parts[1:]
+        if isinstance(obj, tuple):
+            idx = int(head)
+            items = list(obj)
+            items[idx] = rec(items[idx], rest) if rest else value
+            return tuple(items)
+        if not hasattr(obj, head):
+            raise ConfigError(f"unknown key '{keypath}'")
+        new = rec(getattr(obj, head), rest) if rest else value
+        return _with_prefix(type(obj), "", {**{f.name: getattr(obj, f.name) for f in dataclasses.fields(obj)}, head: new})
+
+    return rec(cfg, parts)
+
+
+# --------------------------------------------------------------------------- #
+# TOML output (small writer for this schema: scalars, lists, tables, arrays of tables)
+# --------------------------------------------------------------------------- #
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        r = repr(v)
+        return r if ("." in r or "e" in r or "inf" in r or "nan" in r) else r + ".0"
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, tuple | list):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {v!r} as TOML")
+
+
+def _dump_table(obj: Any, name: str, lines: list[str], comments: bool, array: bool = False) -> None:
+    scalars, tables, arrays = [], [], []
+    for f in dataclasses.fields(obj):
+        v = getattr(obj, f.name)
+        if dataclasses.is_dataclass(v):
+            tables.append((f.name, v))
+        elif isinstance(v, tuple) and v and dataclasses.is_dataclass(v[0]):
+            arrays.append((f.name, v))
+        else:
+            scalars.append((f, v))
+    if name:
+        lines.append("")
+        if comments and obj.__doc__:
+            lines.append(f"# {obj.__doc__.strip().splitlines()[0]}")
+        lines.append(f"[[{name}]]" if array else f"[{name}]")
+    for f, v in scalars:
+        line = f"{f.name} = {_toml_value(v)}"
+        if comments:
+            rng = _range_text(f.metadata)
+            line += f"  # {f.metadata['doc']}" + (f" ({rng})" if rng else "")
+        lines.append(line)
+    for tname, t in tables:
+        _dump_table(t, _join(name, tname), lines, comments)
+    for aname, items in arrays:
+        for item in items:
+            _dump_table(item, _join(name, aname), lines, comments, array=True)
+
+
+def dumps(cfg: Config, *, comments: bool = True) -> str:
+    """The configuration as TOML, with a comment (meaning and range) per key."""
+    lines: list[str] = []
+    if comments:
+        lines += [
+            "# rattlediag configuration (the embedded default: a four-cylinder passenger-car",
+            "# diesel at idle, gearbox in neutral). SI units unless the key carries a unit suffix.",
+            "# A user file is merged over this default: leave out what you do not change.",
+        ]
+    _dump_table(cfg, "", lines, comments)
+    return "\n".join(lines).lstrip("\n") + "\n"
+

@@ -1,0 +1,40 @@
+"""CLI basics: help, config show, error lines, lazy imports."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+from rattlediag import config
+
+
+def test_config_show_is_loadable_toml(cli):
+    r = cli("config", "show")
+    assert r.exit_code == 0
+    assert config.loads(r.stdout) == config.default()
+
+
+def test_unknown_command_is_one_error_line(cli):
+    r = cli("nosuchcommand")
+    assert r.exit_code == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ")
+
+
+def test_help_does_not_import_heavy_modules():
+    code = (
+        "import sys\n"
+        "from rattlediag.cli import main\n"
+        "try:\n    main(['--help'])\nexcept SystemExit:\n    pass\n"
+        "heavy = [m for m in ('numba', 'librosa', 'matplotlib', 'scipy', 'mosqito') if m in sys.modules]\n"
+        "print('HEAVY=' + ','.join(heavy))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip().splitlines()[-1] == "HEAVY=", out.stdout
+
+
+def test_every_command_has_help(cli):
+    for cmd in ("engine", "simulate", "predict", "render", "analyze", "calibrate"):
+        r = cli(cmd, "--help")
+        assert r.exit_code == 0, (cmd, r.stderr)
+        assert "Usage" in r.stdout

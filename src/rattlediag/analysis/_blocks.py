@@ -1,0 +1,119 @@
+"""Streaming helpers: filters with carried state, decimation, running moments.
+
+A long file is read once in blocks; these objects keep what has to survive a
+block boundary, so the result does not depend on the block size.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["StreamFilter", "Decimator", "Moments", "decimation_factor"]
+
+
+def decimation_factor(fs: float, target_hz: float = 4000.0) -> int:
+    """Integer factor q so that fs/q is close to, and not below, ``target_hz``."""
+    return max(1, int(math.floor(fs / target_hz)))
+
+
+class StreamFilter:
+    """An SOS filter applied block after block (state carried)."""
+
+    def __init__(self, sos: np.ndarray):
+        from scipy.signal import sosfilt_zi
+
+        self.sos = np.asarray(sos, dtype=float)
+        self._zi0 = sosfilt_zi(self.sos)
+        self.zi: np.ndarray | None = None
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        from scipy.signal import sosfilt
+
+        if self.zi is None:
+            self.zi = self._zi0 * 0.0  # start from rest: the signal is taken as zero before t = 0
+        y, self.zi = sosfilt(self.sos, x, zi=self.zi)
+        return y
+
+
+class Decimator:
+    """Anti-aliased integer decimation in blocks (8th-order Butterworth at 0.8 of the new Nyquist)."""
+
+    def __init__(self, fs: float, q: int):
+        from scipy.signal import butter
+
+        self.q = int(q)
+        self.fs_out = fs / self.q
+        self._filt = StreamFilter(butter(8, 0.8 / self.q, output="sos")) if self.q > 1 else None
+        self._phase = 0  # index in the next block of the next kept sample
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        if self.q == 1:
+            return x.copy()
+        y = self._filt(x)
+        out = y[self._phase :: self.q]
+        n = x.size
+        self._phase = (self._phase - n) % self.q
+        return out
+
+
+class Moments:
+    """Running sums for mean, RMS, kurtosis and peak of a signal (shifted to limit cancellation)."""
+
+    def __init__(self) -> None:
+        self.n = 0
+        self.shift: float | None = None
+        self.s1 = self.s2 = self.s3 = self.s4 = 0.0
+        self.peak = 0.0
+
+    def update(self, x: np.ndarray) -> None:
+        if x.size == 0:
+            return
+        if self.shift is None:
+            self.shift = float(np.mean(x))
+        d = x - self.shift
+        d2 = d * d
+        self.n += x.size
+        self.s1 += float(np.sum(d))
+        self.s2 += float(np.sum(d2))
+        self.s3 += float(np.sum(d2 * d))
+        self.s4 += float(np.sum(d2 * d2))
+        self.peak = max(self.peak, float(np.max(np.abs(x))))
+
+    @property
+    def mean(self) -> float:
+        return (self.shift or 0.0) + self.s1 / self.n if self.n else 0.0
+
+    @property
+    def mean_square(self) -> float:
+        """Mean of x^2 (about zero, not about the mean)."""
+        if not self.n:
+            return 0.0
+        c = self.shift or 0.0
+        m1 = self.s1 / self.n
+        return self.s2 / self.n + 2 * c * m1 + c * c
+
+    @property
+    def variance(self) -> float:
+        if not self.n:
+            return 0.0
+        m1 = self.s1 / self.n
+        return max(self.s2 / self.n - m1 * m1, 0.0)
+
+    @property
+    def kurtosis(self) -> float:
+        """Pearson kurtosis E[(x-mu)^4]/sigma^4 (3 for Gaussian noise, 1.5 for a sine)."""
+        var = self.variance
+        if not self.n or var <= 0:
+            return float("nan")
+        m1 = self.s1 / self.n
+        m2, m3, m4 = self.s2 / self.n, self.s3 / self.n, self.s4 / self.n
+        c4 = m4 - 4 * m1 * m3 + 6 * m1 * m1 * m2 - 3 * m1**4
+        return c4 / (var * var)
+
+    @property
+    def crest_factor(self) -> float:
+        """Peak over RMS (about zero); sqrt(2) for a sine."""
+        ms = self.mean_square
+        return self.peak / math.sqrt(ms) if ms > 0 else float("nan")

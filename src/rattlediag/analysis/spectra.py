@@ -1,0 +1,145 @@
+"""Spectrograms, A-weighting and frame helpers.
+
+Spectrograms have shape ``(n_freqs, n_frames)`` and come back with their axes.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ParameterError
+from ..units import P_REF
+
+__all__ = ["Spectrogram", "spectrogram", "a_weighting_db", "frames", "stft_power"]
+
+
+def a_weighting_db(f_hz):
+    """A-weighting [dB] of IEC 61672-1 (REFERENCE §5); uses :mod:`rattlediag.levels` when present.
+
+    Parameters
+    ----------
+    f_hz : array_like
+        Frequency [Hz].
+    """
+    try:
+        from ..levels import a_weighting_db as _a
+
+        return np.asarray(_a(f_hz), dtype=float)
+    except ImportError:  # private fallback until the levels module exists
+        f = np.asarray(f_hz, dtype=float)
+        f2 = f * f
+        with np.errstate(divide="ignore"):
+            ra = 12194.0**2 * f2 * f2 / (
+                (f2 + 20.6**2) * np.sqrt((f2 + 107.7**2) * (f2 + 737.9**2)) * (f2 + 12194.0**2)
+            )
+            return 20.0 * np.log10(ra) + 2.00
+
+
+def frames(x: np.ndarray, n_win: int, hop: int) -> np.ndarray:
+    """Read-only view of overlapping frames, shape (n_frames, n_win); the last partial frame is dropped."""
+    if x.size < n_win:
+        return np.zeros((0, n_win))
+    return np.lib.stride_tricks.sliding_window_view(x, n_win)[::hop]
+
+
+def stft_power(
+    x: np.ndarray, fs: float, *, n_win: int, hop: int, n_fft: int | None = None, chunk: int = 256
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Power spectrum per frame, Hann window, scaled to [unit^2] per bin (a sine of amplitude A gives A^2/2 summed over its main lobe ... approx at the peak bin).
+
+    Returns
+    -------
+    freqs_hz : ndarray, shape (n_freqs,)
+    times_s : ndarray, shape (n_frames,)
+        Frame centres [s].
+    power : ndarray, shape (n_frames, n_freqs), float32
+        ``|X|^2 * 2 / (sum w)^2``: the peak bin of a sine of amplitude A is A^2/2 [unit^2].
+    """
+    n_fft = n_fft or n_win
+    w = np.hanning(n_win + 2)[1:-1]
+    scale = 2.0 / np.sum(w) ** 2
+    fr = frames(x, n_win, hop)
+    out = np.empty((fr.shape[0], n_fft // 2 + 1), dtype=np.float32)
+    for i in range(0, fr.shape[0], chunk):
+        seg = fr[i : i + chunk] * w
+        out[i : i + chunk] = (np.abs(np.fft.rfft(seg, n=n_fft, axis=1)) ** 2) * scale
+    freqs = np.fft.rfftfreq(n_fft, 1.0 / fs)
+    times = (np.arange(fr.shape[0]) * hop + n_win / 2) / fs
+    return freqs, times, out
+
+
+@dataclass(frozen=True, eq=False)
+class Spectrogram:
+    """A power spectrogram with its axes.
+
+    Attributes
+    ----------
+    freqs_hz : ndarray, shape (n_freqs,)
+    times_s : ndarray, shape (n_frames,)
+        Frame centres [s].
+    power : ndarray, shape (n_freqs, n_frames)
+        Mean-square pressure per bin [Pa^2] (A-weighted when ``weighting == "A"``).
+    weighting : str
+        "Z" or "A".
+    """
+
+    freqs_hz: np.ndarray
+    times_s: np.ndarray
+    power: np.ndarray
+    weighting: str
+
+    @property
+    def level_db(self) -> np.ndarray:
+        """Level per bin [dB re 20 µPa]."""
+        return 10.0 * np.log10(np.maximum(self.power, 1e-30) / P_REF**2)
+
+
+def spectrogram(
+    x: np.ndarray, fs: float, *, n_fft: int = 8192, hop: int = 2048, weighting: str = "Z",
+    max_frames: int | None = None,
+) -> Spectrogram:
+    """Short-time power spectrum of a pressure signal.
+
+    Parameters
+    ----------
+    x : ndarray, shape (n,)
+        Sound pressure [Pa] (or any unit: the power is in unit^2).
+    fs : float
+        Sample rate [Hz].
+    n_fft : int
+        Window and FFT length [samples] (Hann window).
+    hop : int
+        Hop between frames [samples].
+    weighting : {"Z", "A"}
+        Frequency weighting of the power (IEC 61672-1 A-weighting).
+    max_frames : int, optional
+        Average consecutive frames so that at most this many remain (for display of long files).
+
+    Returns
+    -------
+    Spectrogram
+
+    Notes
+    -----
+    With the scaling ``2|X|^2/(sum w)^2`` the peak bin of a sine of amplitude A
+    holds A^2/2 (its mean square); the sum over all bins times
+    ``sum(w)^2/(n_fft sum(w^2))`` is the frame's mean square (Parseval).
+    """
+    if weighting not in ("Z", "A"):
+        raise ParameterError(f"weighting={weighting!r} must be 'Z' or 'A'")
+    if fs <= 0:
+        raise ParameterError(f"fs={fs} must be > 0 [Hz]")
+    n_fft = int(min(n_fft, max(16, 1 << int(math.floor(math.log2(max(x.size, 16)))))))
+    hop = max(1, min(hop, n_fft))
+    f, t, p = stft_power(np.asarray(x, dtype=float), fs, n_win=n_fft, hop=hop)
+    if max_frames is not None and p.shape[0] > max_frames:
+        k = int(math.ceil(p.shape[0] / max_frames))
+        m = p.shape[0] // k
+        p = p[: m * k].reshape(m, k, -1).mean(axis=1)
+        t = t[: m * k].reshape(m, k).mean(axis=1)
+    if weighting == "A":
+        p = p * (10.0 ** (a_weighting_db(np.maximum(f, 1e-3)) / 10.0)).astype(np.float32)
+    return Spectrogram(freqs_hz=f, times_s=t, power=np.ascontiguousarray(p.T), weighting=weighting)

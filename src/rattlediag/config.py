@@ -209,6 +209,22 @@ class VariationConfig(_Section):
     pressure_rise_ratio_sd: float = param(
         0.0, doc="standard deviation of the pressure-rise ratio lambda_p", ge=0, le=1.0
     )
+    exponent_min: float = param(
+        1.05, doc="lower truncation limit of the random exponents n1, n2 (truncated normal)", gt=1.0, le=1.67
+    )
+    exponent_max: float = param(
+        1.67, doc="upper truncation limit of the random exponents n1, n2", gt=1.0, le=2.0
+    )
+    pressure_rise_ratio_max: float = param(
+        5.0, doc="upper truncation limit of the random lambda_p (lower limit 1)", ge=1.0, le=10.0
+    )
+
+    def _check(self) -> None:
+        if self.exponent_max <= self.exponent_min:
+            raise ConfigError(
+                f"engine.variation.exponent_max={self.exponent_max} must exceed "
+                f"engine.variation.exponent_min={self.exponent_min}"
+            )
 
 
 @_dc
@@ -241,12 +257,48 @@ class EngineConfig(_Section):
         doc="measured cylinder pressure (crank_angle_deg,pressure_bar over 0..720) replacing the model; '' = none",
         path=True,
     )
+    firing_intervals_deg: tuple[float, ...] = param(
+        (),
+        doc="crank angle from each firing to the next, in firing order [deg]; one per cylinder, "
+        "summing to 720 (4-stroke) or 360 (2-stroke); [] = even firing",
+        gt=0,
+    )
+    resolution_deg: float = param(
+        0.25, doc="crank-angle step of the torque grid [deg]; must divide the cycle", gt=0, le=5
+    )
+    harmonics_max_order: float = param(
+        64.0, doc="highest order listed in the harmonics (at least the last Fourier term)", gt=0, le=1000
+    )
     variation: VariationConfig = param(default_factory=VariationConfig, doc="scatter")
 
     def _check(self) -> None:
         if sorted(self.firing_order) != list(range(1, self.cylinders + 1)):
             raise ConfigError(
                 f"engine.firing_order={list(self.firing_order)} must be a permutation of 1..{self.cylinders}"
+            )
+        cycle_deg = 360.0 * self.strokes / 2.0
+        if self.firing_intervals_deg:
+            if len(self.firing_intervals_deg) != self.cylinders:
+                raise ConfigError(
+                    f"engine.firing_intervals_deg has {len(self.firing_intervals_deg)} values, "
+                    f"expected one per cylinder ({self.cylinders}) or none"
+                )
+            total = sum(self.firing_intervals_deg)
+            if abs(total - cycle_deg) > 1e-6:
+                raise ConfigError(
+                    f"engine.firing_intervals_deg sum to {total:g} deg, must sum to {cycle_deg:g} "
+                    f"(one {self.strokes}-stroke cycle)"
+                )
+        steps = cycle_deg / self.resolution_deg
+        if abs(steps - round(steps)) > 1e-6 or round(steps) < 72:
+            raise ConfigError(
+                f"engine.resolution_deg={self.resolution_deg:g} must divide the {cycle_deg:g} deg cycle "
+                "into a whole number (>= 72) of steps"
+            )
+        if self.pre_expansion_ratio >= self.compression_ratio:
+            raise ConfigError(
+                f"engine.pre_expansion_ratio={self.pre_expansion_ratio:g} must be less than "
+                f"engine.compression_ratio={self.compression_ratio:g}"
             )
 
 

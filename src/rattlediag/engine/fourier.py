@@ -1,0 +1,87 @@
+"""Harmonic analysis of periodic torque in engine orders.
+
+Form (REFERENCE §4.2): ``T(θ) = T0 + Σ_k A_k sin(order_k θ + φ_k)`` with θ the
+crank angle [rad]; an order is a multiple of the crankshaft speed, so at a
+speed Ω [rad/s] the term ``k`` has the frequency ``order_k Ω / 2π`` [Hz].
+"""
+
+from __future__ import annotations
+
+import math
+from functools import reduce
+
+import numpy as np
+
+__all__ = [
+    "harmonics",
+    "fundamental_index",
+    "fourier_eval",
+    "truncation_error",
+]
+
+
+def harmonics(torque_Nm, cycle_rad: float):
+    """Fourier analysis of one period of a sampled torque.
+
+    Parameters
+    ----------
+    torque_Nm : ndarray, shape (n,)
+        Torque [N m] on a uniform grid over ``cycle_rad`` (endpoint excluded).
+    cycle_rad : float
+        Crank angle spanned by the samples [rad] (4π for a four-stroke cycle).
+
+    Returns
+    -------
+    mean_Nm : float
+        T0 [N m].
+    orders : ndarray, shape (n//2,)
+        Orders m · 2π/cycle_rad for m = 1 .. n//2 (half orders for a 4π cycle).
+    amplitudes_Nm : ndarray
+        A_m >= 0 [N m].
+    phases_rad : ndarray
+        φ_m in (−π, π] of the sine form.
+    """
+    y = np.asarray(torque_Nm, dtype=float)
+    n = y.size
+    c = np.fft.rfft(y) / n
+    m = np.arange(1, n // 2 + 1)
+    cm = c[1 : n // 2 + 1].copy()
+    amp = 2.0 * np.abs(cm)
+    if n % 2 == 0:  # the Nyquist bin is real and counted once
+        amp[-1] = np.abs(cm[-1])
+    # 2|c| cos(x + arg c) = 2|c| sin(x + arg c + π/2)
+    phase = np.angle(cm) + 0.5 * math.pi
+    phase = np.angle(np.exp(1j * phase))
+    return float(c[0].real), m * (2.0 * math.pi / cycle_rad), amp, phase
+
+
+def fundamental_index(amplitudes_Nm, *, rel_threshold: float = 1e-9) -> int:
+    """Greatest common divisor of the indices (1-based) of the significant harmonics.
+
+    A harmonic is significant when its amplitude exceeds ``rel_threshold`` times
+    the largest; returns 0 when the signal is constant.
+    """
+    a = np.asarray(amplitudes_Nm, dtype=float)
+    if a.size == 0 or not np.any(a > 0):
+        return 0
+    idx = np.flatnonzero(a > rel_threshold * a.max()) + 1
+    return int(reduce(math.gcd, idx.tolist()))
+
+
+def fourier_eval(theta_rad, mean_Nm: float, orders, amplitudes_Nm, phases_rad):
+    """Evaluate ``T0 + Σ A_k sin(order_k θ + φ_k)`` [N m] at crank angles θ [rad]."""
+    th = np.asarray(theta_rad, dtype=float)
+    out = np.full(th.shape, float(mean_Nm))
+    for o, a, p in zip(np.atleast_1d(orders), np.atleast_1d(amplitudes_Nm), np.atleast_1d(phases_rad)):
+        out += a * np.sin(o * th + p)
+    return out
+
+
+def truncation_error(torque_Nm, series_Nm) -> float:
+    """RMS of (torque − series) over the RMS of the torque's fluctuating part (dimensionless)."""
+    y = np.asarray(torque_Nm, dtype=float)
+    f = np.asarray(series_Nm, dtype=float)
+    fluct = np.sqrt(np.mean((y - y.mean()) ** 2))
+    if fluct == 0.0:
+        return 0.0
+    return float(np.sqrt(np.mean((y - f) ** 2)) / fluct)

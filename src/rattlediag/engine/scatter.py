@@ -1,0 +1,211 @@
+"""Cycle-to-cycle and cylinder-to-cylinder scatter of the elementary cycle.
+
+For every cylinder in every engine cycle the exponents n1, n2 and the
+pressure-rise ratio λ_p are drawn independently from normal distributions
+centred on the nominal values with the absolute standard deviations of
+``[engine.variation]``, **truncated at physical limits** so that every random
+cycle is a valid cycle:
+
+- ``exponent_min <= n1 <= exponent_max`` (compression is polytropic, n1 > 1);
+- ``1 <= λ_p <= pressure_rise_ratio_max`` (combustion never lowers the pressure);
+- ``exponent_min <= n2 <= min(exponent_max, n2_close)`` with
+  ``n2_close = ln(p_max / p_r) / ln(ε_c / ρ)``: the expansion ends at BDC at
+  ``p6 >= p_r`` so that the blow-down 6→7 lowers the pressure to the exhaust
+  pressure (closing point 7); n2_close is evaluated with the drawn n1, λ_p of
+  the same cylinder and cycle.
+
+Truncation is done by inverse-CDF sampling of the truncated normal (no
+clipping, so no probability mass piles up on a limit); with all standard
+deviations zero every cycle equals the nominal one.  Pressures stay positive
+because every branch is a positive pressure times a positive power.
+Draws come from ``numpy.random.default_rng(seed)`` in a fixed order
+(n1, λ_p, n2 as arrays of shape (cycles, cylinders)), so identical seeds give
+identical results.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..units import BAR, rpm_to_rad_s
+from .cycle import CycleParams, constant_pressure_end, cycle_length_rad
+from .kinematics import Geometry
+from .torque import cylinder_inertia_torque, firing_angles_rad, grid
+
+__all__ = ["CycleDraws", "draw_cycle_params", "random_cycles_torque", "truncated_normal"]
+
+
+def truncated_normal(rng, mean, sd, low, high, size):
+    """Samples of N(mean, sd²) truncated to [low, high] by inverse-CDF sampling.
+
+    ``low``/``high`` may be arrays broadcastable to ``size``.  With ``sd = 0``
+    the mean clipped to the limits is returned (uniform draws are still consumed,
+    so the stream of the generator does not depend on the standard deviations).
+    """
+    from scipy.special import ndtr, ndtri
+
+    u = rng.random(size)
+    low = np.broadcast_to(np.asarray(low, dtype=float), size)
+    high = np.broadcast_to(np.asarray(high, dtype=float), size)
+    if sd == 0.0:
+        return np.clip(np.full(size, float(mean)), low, high)
+    a = ndtr((low - mean) / sd)
+    b = ndtr((high - mean) / sd)
+    q = a + u * (b - a)
+    q = np.clip(q, np.finfo(float).tiny, 1.0 - np.finfo(float).eps)
+    return np.clip(mean + sd * ndtri(q), low, high)
+
+
+@dataclass(frozen=True, eq=False)
+class CycleDraws:
+    """Random cycle parameters, arrays of shape (cycles, cylinders) (column c−1 = cylinder c).
+
+    Attributes
+    ----------
+    n_compression, n_expansion, pressure_rise_ratio : ndarray
+        n1, n2, λ_p of each cylinder in each cycle.
+    p_max_Pa, p6_Pa : ndarray
+        Peak pressure p4 and end-of-expansion pressure p6 [Pa].
+    """
+
+    n_compression: np.ndarray
+    n_expansion: np.ndarray
+    pressure_rise_ratio: np.ndarray
+    p_max_Pa: np.ndarray
+    p6_Pa: np.ndarray
+
+
+def draw_cycle_params(ecfg, n_cycles: int | None = None) -> CycleDraws:
+    """Draw n1, λ_p, n2 per cylinder per cycle (see module docstring).
+
+    Parameters
+    ----------
+    ecfg : EngineConfig
+        Nominal cycle and ``variation`` (seed, standard deviations, limits).
+    n_cycles : int, optional
+        Number of engine cycles; default ``ecfg.variation.cycles``.
+    """
+    from ..errors import ParameterError
+
+    var = ecfg.variation
+    n = var.cycles if n_cycles is None else int(n_cycles)
+    if n < 1:
+        raise ParameterError(f"n_cycles={n} must be >= 1")
+    for key, v in (("n_compression", ecfg.n_compression), ("n_expansion", ecfg.n_expansion)):
+        if not var.exponent_min <= v <= var.exponent_max:
+            raise ParameterError(
+                f"engine.{key}={v:g} is outside engine.variation.exponent_min..exponent_max "
+                f"({var.exponent_min:g}..{var.exponent_max:g})"
+            )
+    if ecfg.pressure_rise_ratio > var.pressure_rise_ratio_max:
+        raise ParameterError(
+            f"engine.pressure_rise_ratio={ecfg.pressure_rise_ratio:g} exceeds "
+            f"engine.variation.pressure_rise_ratio_max={var.pressure_rise_ratio_max:g}"
+        )
+    size = (n, ecfg.cylinders)
+    rng = np.random.default_rng(var.seed)
+    n1 = truncated_normal(rng, ecfg.n_compression, var.n_compression_sd, var.exponent_min, var.exponent_max, size)
+    lam = truncated_normal(rng, ecfg.pressure_rise_ratio, var.pressure_rise_ratio_sd, 1.0,
+                           var.pressure_rise_ratio_max, size)
+    eps, rho = ecfg.compression_ratio, ecfg.pre_expansion_ratio
+    pa, pr = ecfg.intake_pressure_bar * BAR, ecfg.exhaust_pressure_bar * BAR
+    pmax = lam * pa * eps**n1
+    n2_close = np.log(pmax / pr) / math.log(eps / rho)
+    # the nominal n2 is kept reachable: a nominal cycle that itself violates the closing
+    # condition (p6 < p_r) stays as configured, only the scatter is bounded by it
+    high = np.maximum(np.minimum(var.exponent_max, n2_close), min(ecfg.n_expansion, var.exponent_max))
+    high = np.maximum(high, var.exponent_min)
+    n2 = truncated_normal(rng, ecfg.n_expansion, var.n_expansion_sd, var.exponent_min, high, size)
+    p6 = pmax * (rho / eps) ** n2
+    return CycleDraws(n1, n2, lam, pmax, p6)
+
+
+def _cylinder_cycles_torque(psi, geom: Geometry, ecfg, n1, n2, pmax):
+    """Gas torque of one cylinder over many cycles on one local grid.
+
+    psi : (n,) local cylinder angles of one cycle (four-stroke diagram angles after mapping);
+    n1, n2, pmax : (cycles,) -> returns (cycles, n).
+    """
+    pa, pr = ecfg.intake_pressure_bar * BAR, ecfg.exhaust_pressure_bar * BAR
+    pcc = ecfg.crankcase_pressure_bar * BAR
+    pi = math.pi
+    L = cycle_length_rad(ecfg.strokes)
+    psi = np.mod(psi, L)
+    psi4 = np.where(psi < pi, psi + 2 * pi, psi) if ecfg.strokes == 2 else psi
+    V = geom.volume(psi4)
+    dV = geom.volume_d1(psi4)
+    comp = (psi4 >= pi) & (psi4 < 2 * pi)
+    expa = (psi4 >= 2 * pi) & (psi4 < 3 * pi)
+    low = np.where(psi4 < pi, pa, pr)
+    out = np.empty((n1.size, psi.size))
+    out[:] = (low - pcc) * dV
+    lc = np.log(geom.max_volume_m3 / V[comp])
+    out[:, comp] = (pa * np.exp(n1[:, None] * lc) - pcc) * dV[comp]
+    le = np.minimum(np.log(ecfg.pre_expansion_ratio * geom.clearance_volume_m3 / V[expa]), 0.0)
+    out[:, expa] = (pmax[:, None] * np.exp(n2[:, None] * le) - pcc) * dV[expa]
+    return out
+
+
+def random_cycles_torque(ecfg, n_cycles: int | None = None, *, speed_rpm: float | None = None,
+                         draws: CycleDraws | None = None):
+    """Engine torque over consecutive random cycles (scatter per cylinder per cycle).
+
+    Parameters
+    ----------
+    ecfg : EngineConfig
+        Engine, with ``variation`` giving seed and standard deviations.
+    n_cycles : int, optional
+        Number of consecutive engine cycles; default ``ecfg.variation.cycles``.
+    speed_rpm : float, optional
+        Speed of the inertia torque [rpm]; default ``ecfg.speed_rpm``.
+    draws : CycleDraws, optional
+        Pre-drawn parameters (default: :func:`draw_cycle_params`).
+
+    Returns
+    -------
+    theta_rad : ndarray, shape (n_cycles * n,)
+        Crank angle from 0, uniform, endpoint excluded [rad].
+    torque_Nm : ndarray
+        Total engine torque [N m] (gas with scatter + the deterministic inertia torque).
+
+    Notes
+    -----
+    Cylinder c's cycle j runs from its gas-exchange TDC at θ = φ_c + j·cycle.
+    The sequence is periodic over the ``n_cycles`` cycles: the part of the first
+    engine cycle that precedes a cylinder's first own cycle belongs to its last
+    cycle, so the table can be interpolated periodically.  With a pressure trace
+    the scatter is not applied (the trace is repeated).
+    """
+    from .torque import engine_torque
+
+    if ecfg.pressure_trace_csv:
+        et = engine_torque(ecfg, speed_rpm=speed_rpm)
+        n = ecfg.variation.cycles if n_cycles is None else int(n_cycles)
+        th = np.arange(n * et.theta_rad.size) * (et.cycle_rad / et.theta_rad.size)
+        return th, np.tile(et.torque_Nm, n)
+    d = draws if draws is not None else draw_cycle_params(ecfg, n_cycles)
+    n_cyc = d.n_compression.shape[0]
+    geom = Geometry.from_config(ecfg)
+    constant_pressure_end(geom, ecfg.pre_expansion_ratio)  # validates rho <= eps
+    theta = grid(ecfg)
+    n = theta.size
+    h = cycle_length_rad(ecfg.strokes) / n
+    phis = firing_angles_rad(ecfg)
+    total = np.zeros(n_cyc * n)
+    speed = ecfg.speed_rpm if speed_rpm is None else float(speed_rpm)
+    omega = float(rpm_to_rad_s(speed))
+    inert = np.zeros(n)
+    for c in range(ecfg.cylinders):
+        # θ_i − φ_c = (i − m_c) h + δ_c with m_c = ceil(φ_c/h), δ_c in [0, h)
+        m_c = int(math.ceil(phis[c] / h - 1e-9))
+        delta = m_c * h - phis[c]
+        psi = np.arange(n) * h + delta
+        tc = _cylinder_cycles_torque(psi, geom, ecfg, d.n_compression[:, c], d.n_expansion[:, c], d.p_max_Pa[:, c])
+        total += np.roll(tc.reshape(-1), m_c)
+        if ecfg.include_inertia:
+            inert += cylinder_inertia_torque(theta - phis[c], geom, ecfg.reciprocating_mass_kg, omega)
+    total += np.tile(inert, n_cyc)
+    return np.arange(n_cyc * n) * h, total

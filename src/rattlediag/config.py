@@ -393,6 +393,25 @@ class ImpactConfig(_Section):
     frequency_Hz: float = param(26.6667, doc="harmonic driver frequency [Hz]", gt=0)
     cycles: int = param(400, doc="forcing cycles simulated", ge=1)
     transient_cycles: int = param(100, doc="forcing cycles discarded before events are reported", ge=0)
+    equivalent_system: str = param(
+        "driveline",
+        doc="engine driver: 'driveline' (linearised flywheel-clutch stage 1-hub-shaft-input gear chain) "
+        "or 'given' (m x'' + c x' + k x = T_e/r_b1 with the equivalent_* keys)",
+        choices=("driveline", "given"),
+    )
+    equivalent_mass_kg: float = param(
+        600.0, doc="equivalent mass m_eq on the input gear's line of action (equivalent_system='given') [kg]", gt=0
+    )
+    equivalent_damping_N_s_per_m: float = param(
+        0.0, doc="equivalent damping c_eq (equivalent_system='given') [N s/m]", ge=0
+    )
+    equivalent_stiffness_N_per_m: float = param(
+        0.0, doc="equivalent stiffness k_eq (equivalent_system='given') [N/m]", ge=0
+    )
+    chatter_speed_tol: float = param(
+        1.0e-7, doc="chatter cut-off: post-impact relative speed [X1 omega] below which the gear sticks",
+        gt=0, le=1e-4,
+    )
 
     def _check(self) -> None:
         if self.transient_cycles >= self.cycles:

@@ -1,0 +1,518 @@
+"""numba kernels of the exact event-driven impact solver (imported lazily).
+
+Dimensionless model (REFERENCE §1.1): the driver moves as ``x1/X1 = s(tau)``,
+``s(tau) = sum_k a_k sin(n_k tau + p_k)`` (``a = [1], n = [1], p = [0]`` for the
+harmonic driver), the relative gap ``zeta = (x2 - x1)/X1`` obeys in flight
+
+    zeta'' = f(tau) = -s''(tau) - 1/Gamma = sum_k a_k n_k^2 sin(n_k tau + p_k) - 1/Gamma,
+
+so between events ``zeta`` is known in closed form (a parabola plus the driver's
+sines).  ``f`` depends on ``tau`` only, so its sign changes over one driver period
+``P`` are found once (:func:`find_splits`); between two of them ``zeta`` is convex
+(``f > 0``) or concave (``f <= 0``), which decides exactly whether a flank can be
+reached inside the piece and brackets the first crossing without ever stepping
+over a grazing contact.  Crossings are refined by safeguarded Newton iteration to
+machine precision.
+
+Time is kept as (period count ``k``, local time ``t`` in ``[0, P)``) so that phases
+stay exact over long runs.
+
+Event kinds: 1 impact on the drive flank (zeta = 0), 2 impact on the back flank
+(zeta = eta), 3 release from the drive flank, 4 release from the back flank.
+Modes: 0 flight, 1 sticking on the drive flank, 2 sticking on the back flank.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+KIND_IMPACT_DRIVE = 1
+KIND_IMPACT_BACK = 2
+KIND_RELEASE_DRIVE = 3
+KIND_RELEASE_BACK = 4
+
+MODE_FLIGHT = 0
+MODE_STICK_DRIVE = 1
+MODE_STICK_BACK = 2
+
+STATUS_DONE = 0
+STATUS_FULL = 1
+
+_EPS = 2.220446049250313e-16
+
+
+# --------------------------------------------------------------------------- #
+# small pieces
+# --------------------------------------------------------------------------- #
+@njit(cache=True)
+def sin_minus_x(x):
+    """``sin(x) - x`` without cancellation for small ``|x|``."""
+    if abs(x) < 0.1:
+        x2 = x * x
+        return -x * x2 * (1.0 / 6.0 - x2 * (1.0 / 120.0 - x2 * (1.0 / 5040.0 - x2 / 362880.0)))
+    return math.sin(x) - x
+
+
+@njit(cache=True)
+def cos_minus_1(x):
+    """``cos(x) - 1`` without cancellation."""
+    s = math.sin(0.5 * x)
+    return -2.0 * s * s
+
+
+@njit(cache=True)
+def rel_accel(t, a, n, p, invg):
+    """Relative acceleration in flight ``f(t) = -s''(t) - 1/Gamma`` [X1 omega^2]."""
+    acc = 0.0
+    for k in range(a.size):
+        acc += a[k] * n[k] * n[k] * math.sin(n[k] * t + p[k])
+    return acc - invg
+
+
+@njit(cache=True)
+def set_anchor(t0, n, p, s0, c0):
+    """Cache ``sin``/``cos`` of every driver harmonic at the anchor time ``t0``."""
+    for k in range(n.size):
+        th = n[k] * t0 + p[k]
+        s0[k] = math.sin(th)
+        c0[k] = math.cos(th)
+
+
+@njit(cache=True)
+def flight(dt, z0, u0, a, n, s0, c0, invg):
+    """Closed-form flight: gap and relative velocity ``dt`` after the anchor.
+
+    ``zeta = z0 + u0 dt - [s(t0+dt) - s(t0) - s'(t0) dt] - dt^2/(2 Gamma)``, with the
+    bracket evaluated term by term in a cancellation-free form.
+    """
+    z = z0 + u0 * dt - 0.5 * invg * dt * dt
+    u = u0 - invg * dt
+    for k in range(a.size):
+        x = n[k] * dt
+        cm = cos_minus_1(x)
+        z -= a[k] * (s0[k] * cm + c0[k] * sin_minus_x(x))
+        u -= a[k] * n[k] * (c0[k] * cm - s0[k] * math.sin(x))
+    return z, u
+
+
+@njit(cache=True)
+def flight_accel(dt, a, n, s0, c0, invg):
+    """Relative acceleration ``f`` at ``dt`` after the anchor."""
+    acc = 0.0
+    for k in range(a.size):
+        x = n[k] * dt
+        # sin(th0 + x) = s0 cos x + c0 sin x
+        acc += a[k] * n[k] * n[k] * (s0[k] * math.cos(x) + c0[k] * math.sin(x))
+    return acc - invg
+
+
+@njit(cache=True)
+def refine_crossing(lo, hi, target, sgn, z0, u0, a, n, s0, c0, invg, t0):
+    """First crossing of ``zeta = target`` in ``(lo, hi]`` (times after the anchor).
+
+    ``h(dt) = sgn (zeta(dt) - target)`` has ``h(lo) >= 0`` and ``h(hi) < 0`` and a
+    single crossing in between.  Safeguarded Newton from a quadratic Taylor guess
+    at ``lo``, bisection when Newton leaves the bracket.  Returns ``dt``.
+    """
+    zl, ul = flight(lo, z0, u0, a, n, s0, c0, invg)
+    hl = sgn * (zl - target)
+    dl = sgn * ul
+    fl = sgn * flight_accel(lo, a, n, s0, c0, invg)
+    # quadratic guess hl + dl d + fl d^2 / 2 = 0, smallest positive root
+    x = 0.5 * (lo + hi)
+    if fl != 0.0:
+        disc = dl * dl - 2.0 * fl * hl
+        if disc >= 0.0:
+            sq = math.sqrt(disc)
+            # roots d = (-dl +- sq)/fl ; stable form
+            q = -0.5 * (dl + math.copysign(sq, dl))
+            r1 = q / (0.5 * fl) if q != 0.0 else -1.0
+            r2 = hl / q if q != 0.0 else -1.0
+            best = -1.0
+            if r1 > 0.0:
+                best = r1
+            if r2 > 0.0 and (best < 0.0 or r2 < best):
+                best = r2
+            if best > 0.0 and lo + best < hi:
+                x = lo + best
+    elif dl < 0.0:
+        d = -hl / dl
+        if d > 0.0 and lo + d < hi:
+            x = lo + d
+    for _ in range(200):
+        zx, ux = flight(x, z0, u0, a, n, s0, c0, invg)
+        hx = sgn * (zx - target)
+        if hx == 0.0:
+            return x
+        if hx > 0.0:
+            lo = x
+        else:
+            hi = x
+        tol = 2.0 * _EPS * (abs(t0) + abs(x)) + 1e-300
+        if hi - lo <= tol:
+            return hi
+        dh = sgn * ux
+        xn = x - hx / dh if dh != 0.0 else 0.5 * (lo + hi)
+        if not (lo < xn < hi):
+            xn = 0.5 * (lo + hi)
+        if abs(xn - x) <= tol:
+            return xn if xn > lo else hi
+        x = xn
+    return hi
+
+
+@njit(cache=True)
+def refine_turning(lo, hi, u0, a, n, s0, c0, invg, t0):
+    """Root of the relative velocity in ``[lo, hi]`` where it changes sign monotonically."""
+    _, ul = flight(lo, 0.0, u0, a, n, s0, c0, invg)
+    sl = ul > 0.0
+    x = 0.5 * (lo + hi)
+    for _ in range(200):
+        _, ux = flight(x, 0.0, u0, a, n, s0, c0, invg)
+        if ux == 0.0:
+            return x
+        if (ux > 0.0) == sl:
+            lo = x
+        else:
+            hi = x
+        tol = 2.0 * _EPS * (abs(t0) + abs(x)) + 1e-300
+        if hi - lo <= tol:
+            return 0.5 * (lo + hi)
+        fx = flight_accel(x, a, n, s0, c0, invg)
+        xn = x - ux / fx if fx != 0.0 else 0.5 * (lo + hi)
+        if not (lo < xn < hi):
+            xn = 0.5 * (lo + hi)
+        if abs(xn - x) <= tol:
+            return xn
+        x = xn
+    return 0.5 * (lo + hi)
+
+
+# --------------------------------------------------------------------------- #
+# sign changes of the relative acceleration over one driver period
+# --------------------------------------------------------------------------- #
+@njit(cache=True)
+def _bisect_sign(x0, x1, pos0, a, n, p, invg):
+    """Transition point of ``f > 0`` between ``x0`` (state ``pos0``) and ``x1``."""
+    for _ in range(200):
+        m = 0.5 * (x0 + x1)
+        if m <= x0 or m >= x1:
+            break
+        if (rel_accel(m, a, n, p, invg) > 0.0) == pos0:
+            x0 = m
+        else:
+            x1 = m
+    return x1
+
+
+@njit(cache=True)
+def find_splits(a, n, p, invg, period, nsamp):
+    """Sign changes of ``f(t)`` on ``[0, period]`` and the sign on each piece.
+
+    The interval is sampled on ``nsamp`` points; a sub-interval whose end values
+    have the same sign is certified root-free with the bound ``|f'| <= M3 =
+    sum |a_k| n_k^3`` (``f >= (f0 + f1 - M3 h)/2``), else bisected, down to a
+    depth limit where an unresolved tangency only adds a harmless split point.
+
+    Returns
+    -------
+    splits : ndarray, shape (m + 1,)
+        ``0 = splits[0] < ... < splits[m] = period``.
+    signs : ndarray of int8, shape (m,)
+        +1 where ``f > 0`` (the gap is convex), -1 where ``f <= 0``.
+    """
+    m3 = 0.0
+    for k in range(a.size):
+        m3 += abs(a[k]) * n[k] ** 3
+    cap = 4 * nsamp + 64
+    roots = np.empty(cap)
+    nr = 0
+    st_x0 = np.empty(256)
+    st_x1 = np.empty(256)
+    st_f0 = np.empty(256)
+    st_f1 = np.empty(256)
+    st_d = np.empty(256, dtype=np.int64)
+    h0 = period / nsamp
+    xa = 0.0
+    fa = rel_accel(xa, a, n, p, invg)
+    for i in range(nsamp):
+        xb = period if i == nsamp - 1 else (i + 1) * h0
+        fb = rel_accel(xb, a, n, p, invg)
+        sp = 0
+        st_x0[0] = xa
+        st_x1[0] = xb
+        st_f0[0] = fa
+        st_f1[0] = fb
+        st_d[0] = 0
+        sp = 1
+        while sp > 0:
+            sp -= 1
+            x0 = st_x0[sp]
+            x1 = st_x1[sp]
+            f0 = st_f0[sp]
+            f1 = st_f1[sp]
+            d = st_d[sp]
+            p0 = f0 > 0.0
+            p1 = f1 > 0.0
+            if p0 != p1:
+                if nr < cap:
+                    roots[nr] = _bisect_sign(x0, x1, p0, a, n, p, invg)
+                    nr += 1
+                continue
+            w = x1 - x0
+            if abs(f0) + abs(f1) - m3 * w > 0.0 and f0 != 0.0 and f1 != 0.0:
+                continue
+            if d >= 60 or w <= 4.0 * _EPS * period:
+                if nr < cap:
+                    roots[nr] = 0.5 * (x0 + x1)
+                    nr += 1
+                continue
+            xm = 0.5 * (x0 + x1)
+            fm = rel_accel(xm, a, n, p, invg)
+            if sp + 2 <= 256:
+                st_x0[sp] = xm
+                st_x1[sp] = x1
+                st_f0[sp] = fm
+                st_f1[sp] = f1
+                st_d[sp] = d + 1
+                sp += 1
+                st_x0[sp] = x0
+                st_x1[sp] = xm
+                st_f0[sp] = f0
+                st_f1[sp] = fm
+                st_d[sp] = d + 1
+                sp += 1
+        xa = xb
+        fa = fb
+    r = np.sort(roots[:nr])
+    # pieces: [0, r0], [r0, r1], ..., [r_last, period]; drop degenerate ones
+    pts = np.empty(nr + 2)
+    pts[0] = 0.0
+    npts = 1
+    for i in range(nr):
+        if r[i] > pts[npts - 1] and r[i] < period:
+            pts[npts] = r[i]
+            npts += 1
+    pts[npts] = period
+    npts += 1
+    sg = np.empty(npts - 1, dtype=np.int8)
+    for i in range(npts - 1):
+        mid = 0.5 * (pts[i] + pts[i + 1])
+        sg[i] = 1 if rel_accel(mid, a, n, p, invg) > 0.0 else -1
+    # merge neighbours of equal sign
+    out_p = np.empty(npts)
+    out_s = np.empty(npts - 1, dtype=np.int8)
+    out_p[0] = pts[0]
+    out_s[0] = sg[0]
+    m = 1
+    for i in range(1, npts - 1):
+        if sg[i] == out_s[m - 1]:
+            continue
+        out_p[m] = pts[i]
+        out_s[m] = sg[i]
+        m += 1
+    out_p[m] = period
+    return out_p[: m + 1].copy(), out_s[:m].copy()
+
+
+@njit(cache=True)
+def piece_index(splits, t):
+    """Index of the piece ``[splits[i], splits[i+1])`` that holds ``t``."""
+    m = splits.size - 1
+    i = np.searchsorted(splits, t, side="right") - 1
+    if i < 0:
+        i = 0
+    if i > m - 1:
+        i = m - 1
+    return i
+
+
+# --------------------------------------------------------------------------- #
+# the event loop
+# --------------------------------------------------------------------------- #
+@njit(cache=True)
+def run_events(
+    a, n, p, invg, eta, e, vtol, splits, signs, period,
+    mode, kper, t0, z0, u0, kend, tend,
+    out_kind, out_k, out_t, out_um, out_up, out_st, count,
+):
+    """Advance the exact solution from an anchor state to ``kend * period + tend``.
+
+    Parameters
+    ----------
+    a, n, p : ndarray
+        Driver harmonics: ``s = sum a sin(n tau + p)``.
+    invg : float
+        ``1/Gamma`` (0 for no drag).
+    eta : float
+        Backlash [X1]; ``inf`` for no back flank.
+    e : float
+        Restitution.
+    vtol : float
+        Chatter cut-off [X1 omega]: an impact leaving ``|zeta'| < vtol`` on a flank that
+        the contact force presses on ends in sticking (REFERENCE §1.2).
+    splits, signs : ndarray
+        From :func:`find_splits`.
+    period : float
+        Driver period ``P`` [rad of tau].
+    mode, kper, t0, z0, u0 : state
+        Mode, period count, local time, gap and relative velocity at the anchor.
+    kend, tend : end time as period count and local time.
+    out_* : preallocated event arrays; filled from index ``count``.
+
+    Returns
+    -------
+    (status, count, mode, kper, t0, z0, u0)
+        ``status`` 0 when the end was reached, 1 when the event arrays are full
+        (the state is the last event; call again with new arrays).
+    """
+    cap = out_kind.size
+    m = splits.size - 1
+    K = a.size
+    s0 = np.empty(K)
+    c0 = np.empty(K)
+    has_pos = False
+    has_neg = False
+    for i in range(m):
+        if signs[i] > 0:
+            has_pos = True
+        else:
+            has_neg = True
+    while True:
+        if count >= cap:
+            return STATUS_FULL, count, mode, kper, t0, z0, u0
+        if mode != MODE_FLIGHT:
+            want = 1 if mode == MODE_STICK_DRIVE else -1
+            if (want > 0 and not has_pos) or (want < 0 and not has_neg):
+                return STATUS_DONE, count, mode, kend, tend, z0, 0.0
+            i = piece_index(splits, t0)
+            kk = kper
+            if signs[i] == want:
+                tr = t0  # contact force already pulls away: release now
+            else:
+                while True:
+                    i += 1
+                    if i == m:
+                        i = 0
+                        kk += 1
+                    if signs[i] == want:
+                        break
+                tr = splits[i]
+            if kk > kend or (kk == kend and tr >= tend):
+                return STATUS_DONE, count, mode, kend, tend, z0, 0.0
+            out_kind[count] = KIND_RELEASE_DRIVE if mode == MODE_STICK_DRIVE else KIND_RELEASE_BACK
+            out_k[count] = kk
+            out_t[count] = tr
+            out_um[count] = 0.0
+            out_up[count] = 0.0
+            out_st[count] = False
+            count += 1
+            mode = MODE_FLIGHT
+            kper = kk
+            t0 = tr
+            u0 = 0.0
+            continue
+        # ---- flight from the anchor (kper, t0, z0, u0)
+        set_anchor(t0, n, p, s0, c0)
+        i = piece_index(splits, t0)
+        koff = 0
+        da = 0.0
+        za = z0
+        ua = u0
+        dend = (kend - kper) * period + tend - t0
+        while True:
+            db = splits[i + 1] + koff * period - t0
+            last = False
+            if db >= dend:
+                db = dend
+                last = True
+            zb, ub = flight(db, z0, u0, a, n, s0, c0, invg)
+            kind = 0
+            lo = 0.0
+            hi = 0.0
+            if signs[i] > 0:  # convex: drive flank first, back flank only at the end point
+                if ua < 0.0:
+                    if ub <= 0.0:
+                        if zb < 0.0:
+                            kind = KIND_IMPACT_DRIVE
+                            lo = da
+                            hi = db
+                    else:
+                        dm = refine_turning(da, db, u0, a, n, s0, c0, invg, t0)
+                        zm, _ = flight(dm, z0, u0, a, n, s0, c0, invg)
+                        if zm < 0.0:
+                            kind = KIND_IMPACT_DRIVE
+                            lo = da
+                            hi = dm
+                if kind == 0 and zb > eta:
+                    kind = KIND_IMPACT_BACK
+                    lo = da
+                    hi = db
+            else:  # concave: back flank first, drive flank only at the end point
+                if ua > 0.0:
+                    if ub >= 0.0:
+                        if zb > eta:
+                            kind = KIND_IMPACT_BACK
+                            lo = da
+                            hi = db
+                    else:
+                        dm = refine_turning(da, db, u0, a, n, s0, c0, invg, t0)
+                        zm, _ = flight(dm, z0, u0, a, n, s0, c0, invg)
+                        if zm > eta:
+                            kind = KIND_IMPACT_BACK
+                            lo = da
+                            hi = dm
+                if kind == 0 and zb < 0.0:
+                    kind = KIND_IMPACT_DRIVE
+                    lo = da
+                    hi = db
+            if kind != 0:
+                if kind == KIND_IMPACT_DRIVE:
+                    ds = refine_crossing(lo, hi, 0.0, 1.0, z0, u0, a, n, s0, c0, invg, t0)
+                else:
+                    ds = refine_crossing(lo, hi, eta, -1.0, z0, u0, a, n, s0, c0, invg, t0)
+                _, um = flight(ds, z0, u0, a, n, s0, c0, invg)
+                up = -e * um
+                tn = t0 + ds
+                kn = kper
+                while tn >= period:
+                    tn -= period
+                    kn += 1
+                # sign of the contact force from the piece that holds the impact
+                sgn_here = signs[piece_index(splits, tn)]
+                if kind == KIND_IMPACT_DRIVE:
+                    stick = abs(up) < vtol and sgn_here < 0
+                    newmode = MODE_STICK_DRIVE
+                    zn = 0.0
+                else:
+                    stick = abs(up) < vtol and sgn_here > 0
+                    newmode = MODE_STICK_BACK
+                    zn = eta
+                out_kind[count] = kind
+                out_k[count] = kn
+                out_t[count] = tn
+                out_um[count] = um
+                out_up[count] = up
+                out_st[count] = stick
+                count += 1
+                kper = kn
+                t0 = tn
+                z0 = zn
+                if stick:
+                    mode = newmode
+                    u0 = 0.0
+                else:
+                    u0 = up
+                break
+            if last:
+                return STATUS_DONE, count, MODE_FLIGHT, kend, tend, zb, ub
+            da = db
+            za = zb
+            ua = ub
+            i += 1
+            if i == m:
+                i = 0
+                koff += 1

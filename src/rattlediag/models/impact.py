@@ -1,0 +1,845 @@
+"""The impact model: a free gear rattling in its backlash, solved exactly event by event.
+
+Model (REFERENCE §1, the paper's equations 4 to 10).  The driver (element 1, the
+input gear reduced to the line of action) moves as ``x1(t)``; the free (loose)
+gear of mass ``m2`` flies under the constant drag force ``R2`` inside the backlash
+``x_eta`` and hits the drive flank (``x2 = x1``) or the back flank
+(``x2 = x1 + x_eta``) with Newton's restitution law ``zeta'+ = -e zeta'-``.
+
+Dimensionless form, ``tau = omega t``, ``zeta = (x2 - x1)/X1``::
+
+    zeta'' = -s''(tau) - 1/Gamma,     x1 = X1 s(tau)
+    Gamma = m2 X1 omega^2 / R2,       eta = x_eta / X1
+
+with ``s = sin`` for the harmonic driver.  Between events the motion is a
+parabola plus the driver's sines; impacts are the roots of that closed form,
+bracketed with the convexity of the gap between the (precomputed) sign changes of
+``f = zeta''`` so that no grazing contact can be stepped over, and refined to
+machine precision (:mod:`rattlediag.models._impact_kernels`).  Sticking on either
+flank lasts while the contact force presses the teeth together (REFERENCE §1.2:
+drive ``f <= 0``, back ``f >= 0``) and ends when it changes sign.  Chatter, the
+Zeno sequence of ever smaller impacts, is resolved into sticking when an impact
+leaves less than ``v_tol`` (default 1e-7 X1 omega) of relative speed on a flank the
+contact force presses on.
+
+C_M / C_s convention "B-i" (REFERENCE §1.4): ``C_M = R2/(m2 omega^2 x_eta)``,
+``C_s = x_eta/X1``, so ``Gamma = 1/(C_M C_s)`` and ``eta = C_s``.
+
+Drivers from a configuration (:func:`physical_params`):
+
+``harmonic``
+    ``x1 = X1 sin(omega t)`` with ``X1 = impact.amplitude_m`` and
+    ``omega = 2 pi impact.frequency_Hz`` (or the firing frequency when a speed is given).
+``engine``
+    The engine torque ``T_e(t) = T0 + sum_k A_k sin(o_k Omega t + phi_k)`` of
+    :func:`rattlediag.engine.engine_torque` drives an *equivalent linear system*
+    whose steady state is computed harmonic by harmonic.  ``impact.equivalent_system``:
+
+    - ``"driveline"`` (default): the linearised driveline up to the input gear,
+      flywheel ``I1`` -- clutch stage 1 (``k_c1``, ``c_c1``) -- hub ``I2`` -- input
+      shaft (``k_s``, ``c_s``) -- input gear ``I3`` (with its viscous drag), the torque
+      acting on ``I1``; ``x1 = r_b1 theta_3``.  Reduced to the line of action this is
+      equation (10), ``m_eq x1'' + c_eq x1' + k_eq x1 = T_e/r_b1``, with the
+      frequency-dependent equivalent mass, damping and stiffness given by the
+      chain's dynamic stiffness ``D(w) = T/(r_b1 x1) = k_eq - m_eq w^2 + i w c_eq``.
+    - ``"given"``: equation (10) with constant ``impact.equivalent_mass_kg``,
+      ``impact.equivalent_damping_N_s_per_m`` and ``impact.equivalent_stiffness_N_per_m``.
+
+    The mean torque (order 0) only sets the mean rotation and is left out.  The
+    dimensionless groups are taken from the dominant (firing) harmonic:
+    ``omega`` is the firing angular frequency and ``X1 = max(-x1'')/omega^2``, so
+    that ``Gamma = Gamma_eff = m2 max(-x1'')/R2`` (REFERENCE §1.2) and ``Gamma > 1`` is
+    the rattle criterion for any driver.  ``x1/X1 = s(tau)`` then carries every
+    engine order as ``n = order / firing order`` harmonics of ``tau``.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass, field, replace
+from fractions import Fraction
+from typing import Any
+
+import numpy as np
+
+from ..errors import ParameterError, RattleDiagWarning, SolverError
+from .regime import classify_regime, detect_period
+from .results import FLANK_BACK, FLANK_DRIVE, ImpactEvents, flank_name
+
+__all__ = [
+    "Driver",
+    "ImpactParams",
+    "ImpactResult",
+    "harmonic_driver",
+    "simulate_dimless",
+    "physical_params",
+    "simulate",
+    "cm_cs_from",
+    "gamma_eta_from",
+    "DEFAULT_V_TOL",
+]
+
+DEFAULT_V_TOL = 1e-7
+"""Chatter cut-off [X1 omega]: smaller post-impact speeds on a pressed flank stick."""
+
+_CONVENTIONS = ("B-i",)
+
+
+# --------------------------------------------------------------------------- #
+# C_M / C_s
+# --------------------------------------------------------------------------- #
+def cm_cs_from(gamma: float, eta: float, convention: str = "B-i") -> tuple[float, float]:
+    """Paper parameters (C_M, C_s) from (Gamma, eta).
+
+    Convention "B-i" (REFERENCE §1.4): ``C_M = R2/(m2 omega^2 x_eta) = 1/(Gamma eta)``,
+    ``C_s = x_eta/X1 = eta``.
+    """
+    _check_convention(convention)
+    return 1.0 / (gamma * eta), float(eta)
+
+
+def gamma_eta_from(cm: float, cs: float, convention: str = "B-i") -> tuple[float, float]:
+    """(Gamma, eta) from the paper parameters (C_M, C_s): ``Gamma = 1/(C_M C_s)``, ``eta = C_s``."""
+    _check_convention(convention)
+    return 1.0 / (cm * cs), float(cs)
+
+
+def _check_convention(convention: str) -> None:
+    if convention not in _CONVENTIONS:
+        raise ParameterError(f"convention={convention!r} is not known: use one of {', '.join(_CONVENTIONS)}")
+
+
+# --------------------------------------------------------------------------- #
+# driver
+# --------------------------------------------------------------------------- #
+@dataclass(frozen=True, eq=False)
+class Driver:
+    """Dimensionless driver motion ``x1/X1 = s(tau) = sum_k a_k sin(n_k tau + p_k)``.
+
+    Attributes
+    ----------
+    amplitudes : ndarray, shape (K,)
+        ``a_k`` [X1].
+    multiples : ndarray, shape (K,)
+        ``n_k``, harmonic numbers of the forcing frequency (engine order / firing order).
+    phases : ndarray, shape (K,)
+        ``p_k`` [rad].
+    period_cycles : int
+        Period of ``s`` in forcing cycles (``2 pi period_cycles`` in tau).
+    description : str
+        Where the driver comes from.
+    """
+
+    amplitudes: np.ndarray
+    multiples: np.ndarray
+    phases: np.ndarray
+    period_cycles: int = 1
+    description: str = "harmonic"
+
+    def s(self, tau):
+        """Driver displacement ``x1/X1`` at ``tau``."""
+        tau = np.asarray(tau, dtype=float)[..., None]
+        return np.sum(self.amplitudes * np.sin(self.multiples * tau + self.phases), axis=-1)
+
+    def ds(self, tau):
+        """Driver velocity ``x1'/(X1 omega)``."""
+        tau = np.asarray(tau, dtype=float)[..., None]
+        return np.sum(self.amplitudes * self.multiples * np.cos(self.multiples * tau + self.phases), axis=-1)
+
+    def dds(self, tau):
+        """Driver acceleration ``x1''/(X1 omega^2)``."""
+        tau = np.asarray(tau, dtype=float)[..., None]
+        return -np.sum(
+            self.amplitudes * self.multiples**2 * np.sin(self.multiples * tau + self.phases), axis=-1
+        )
+
+    def to_dict(self) -> dict:
+        return {
+            "description": self.description,
+            "period_cycles": int(self.period_cycles),
+            "harmonics": [
+                {"multiple": float(n), "amplitude": float(a), "phase_rad": float(p)}
+                for a, n, p in zip(self.amplitudes, self.multiples, self.phases)
+            ],
+        }
+
+
+def harmonic_driver() -> Driver:
+    """The harmonic driver ``x1 = X1 sin(tau)``."""
+    return Driver(np.array([1.0]), np.array([1.0]), np.array([0.0]), 1, "harmonic")
+
+
+# --------------------------------------------------------------------------- #
+# results
+# --------------------------------------------------------------------------- #
+@dataclass(frozen=True, eq=False)
+class ImpactParams:
+    """Physical parameters of the impact model and their dimensionless groups (SI).
+
+    Attributes
+    ----------
+    m2_kg : float
+        Loose-gear mass on the line of action ``I2 / r_b2^2`` [kg].
+    R2_N : float
+        Drag force on the line of action ``T_d / r_b2`` [N].
+    X1_m : float
+        Driver amplitude [m] (engine driver: ``max(-x1'')/omega^2``).
+    omega_rad_s : float
+        Forcing angular frequency [rad/s] (engine driver: firing frequency).
+    x_eta_m : float
+        Backlash on the line of action [m].
+    restitution : float
+        Coefficient of restitution.
+    gamma, eta, C_M, C_s : float
+        Dimensionless groups (REFERENCE §1.4, convention B-i).
+    driver : Driver
+        Dimensionless driver motion.
+    driver_kind : str
+        'harmonic' or 'engine'.
+    speed_rpm : float or None
+        Engine speed [rpm] the driver belongs to.
+    base_radius_driver_m, base_radius_loose_m : float
+        Base radii r_b1, r_b2 [m].
+    mesh_stiffness_N_per_m : float
+        Mean mesh stiffness [N/m] (for the sound chain's contact pulses).
+    details : dict
+        Driver description (harmonics of x1 in m, equivalent system).
+    """
+
+    m2_kg: float
+    R2_N: float
+    X1_m: float
+    omega_rad_s: float
+    x_eta_m: float
+    restitution: float
+    gamma: float
+    eta: float
+    C_M: float
+    C_s: float
+    driver: Driver
+    driver_kind: str
+    speed_rpm: float | None
+    base_radius_driver_m: float
+    base_radius_loose_m: float
+    mesh_stiffness_N_per_m: float
+    details: dict = field(default_factory=dict)
+
+    @property
+    def power_scale_W(self) -> float:
+        """``m2 X1^2 omega^3`` [W]: P_R = p_R * power_scale_W."""
+        return self.m2_kg * self.X1_m**2 * self.omega_rad_s**3
+
+    def to_dict(self) -> dict:
+        return {
+            "m2_kg": self.m2_kg,
+            "R2_N": self.R2_N,
+            "X1_m": self.X1_m,
+            "omega_rad_s": self.omega_rad_s,
+            "frequency_Hz": self.omega_rad_s / (2.0 * math.pi),
+            "x_eta_m": self.x_eta_m,
+            "restitution": self.restitution,
+            "gamma": self.gamma,
+            "eta": self.eta,
+            "C_M": self.C_M,
+            "C_s": self.C_s,
+            "driver": self.driver_kind,
+            "speed_rpm": self.speed_rpm,
+            "base_radius_driver_m": self.base_radius_driver_m,
+            "base_radius_loose_m": self.base_radius_loose_m,
+            "driver_motion": self.driver.to_dict(),
+            **self.details,
+        }
+
+
+@dataclass(frozen=True, eq=False)
+class ImpactResult:
+    """Result of an impact-model run.
+
+    All ``impact_*`` arrays hold the impacts after the transient, in time order;
+    times and speeds are dimensionless (tau, X1 omega) unless the name says otherwise.
+
+    Attributes
+    ----------
+    gamma, eta, restitution : float
+        Dimensionless groups.
+    cycles, transient_cycles : int
+        Forcing cycles simulated / discarded.
+    impact_tau : ndarray
+        Impact times [rad of tau].
+    impact_cycle : ndarray of int
+        ``floor(tau / 2 pi)``.
+    impact_phase_rad : ndarray
+        ``tau mod 2 pi`` [rad].
+    impact_flank : ndarray of int8
+        +1 drive, -1 back.
+    impact_speed : ndarray
+        Relative speed just before impact [X1 omega], positive.
+    impact_sticks : ndarray of bool
+        The gear stays in contact after the impact.
+    release_tau, release_flank : ndarray
+        Releases (end of sticking) after the transient.
+    regime : str
+        no_impact | single_sided | double_sided | irregular.
+    period_cycles : int or None
+        Detected period in forcing cycles.
+    impacts_per_cycle : float
+        Impacts per forcing cycle after the transient (chatter impacts included).
+    rattle_power_dimless : float
+        ``p_R = (1/(2 pi N)) sum 1/2 (1 - e^2) v_i^2`` (REFERENCE §1.4).
+    rattle_power_W : float or None
+        ``P_R = p_R m2 X1^2 omega^3`` [W]; None for a dimensionless run.
+    events : ImpactEvents
+        Dimensional events (seconds, m/s, N s, J); a dimensionless run uses
+        ``m2 = X1 = omega = 1``.
+    params : ImpactParams or None
+        Physical parameters (None for a dimensionless run).
+    driver : Driver
+        The dimensionless driver.
+    trajectory : dict or None
+        Sampled histories on request: ``tau``, ``t_s``, ``x1``, ``x2``, ``zeta``,
+        ``zeta_dot``, ``v1``, ``v2`` (dimensionless X1 / X1 omega; ``x2 = x1 + zeta``).
+    final_state : dict
+        Mode, tau, zeta, zeta' at the end (for continuation).
+    n_events : int
+        Events (impacts and releases, transient included) computed.
+    """
+
+    gamma: float
+    eta: float
+    restitution: float
+    cycles: int
+    transient_cycles: int
+    impact_tau: np.ndarray
+    impact_cycle: np.ndarray
+    impact_phase_rad: np.ndarray
+    impact_flank: np.ndarray
+    impact_speed: np.ndarray
+    impact_sticks: np.ndarray
+    release_tau: np.ndarray
+    release_flank: np.ndarray
+    regime: str
+    period_cycles: int | None
+    impacts_per_cycle: float
+    rattle_power_dimless: float
+    rattle_power_W: float | None
+    events: ImpactEvents
+    params: ImpactParams | None
+    driver: Driver
+    trajectory: dict | None
+    final_state: dict
+    n_events: int
+    v_tol: float = DEFAULT_V_TOL
+
+    @property
+    def observed_cycles(self) -> int:
+        """Forcing cycles after the transient."""
+        return self.cycles - self.transient_cycles
+
+    @property
+    def time_scale_s(self) -> float:
+        """Seconds per unit of tau (1/omega; 1 for a dimensionless run)."""
+        return 1.0 / self.params.omega_rad_s if self.params is not None else 1.0
+
+    def impacts_list(self, limit: int | None = None) -> list[dict]:
+        """The SPEC ``impacts`` list (t_s, cycle, phase_deg, flank, speed_rel, sticks)."""
+        n = self.impact_tau.size if limit is None else min(limit, self.impact_tau.size)
+        ts = self.time_scale_s
+        return [
+            {
+                "t_s": float(self.impact_tau[i] * ts),
+                "cycle": int(self.impact_cycle[i]),
+                "phase_deg": float(math.degrees(self.impact_phase_rad[i])),
+                "flank": flank_name(int(self.impact_flank[i])),
+                "speed_rel": float(self.impact_speed[i]),
+                "sticks": bool(self.impact_sticks[i]),
+            }
+            for i in range(n)
+        ]
+
+    def to_dict(self, *, max_impacts: int | None = None) -> dict:
+        """SPEC JSON of ``simulate --model impact``."""
+        n = self.impact_tau.size
+        d: dict[str, Any] = {
+            "model": "impact",
+            "gamma": _finite_or_none(self.gamma),
+            "eta": _finite_or_none(self.eta),
+            "restitution": self.restitution,
+            "C_M": _finite_or_none(cm_cs_from(self.gamma, self.eta)[0]),
+            "C_s": _finite_or_none(self.eta),
+            "cycles": self.cycles,
+            "transient_cycles": self.transient_cycles,
+            "regime": self.regime,
+            "period_cycles": self.period_cycles,
+            "impacts_per_cycle": self.impacts_per_cycle,
+            "rattle_power_dimless": self.rattle_power_dimless,
+            "rattle_power_W": self.rattle_power_W,
+            "n_impacts": int(n),
+            "impacts_per_cycle_drive": float(np.sum(self.impact_flank == FLANK_DRIVE)) / self.observed_cycles,
+            "impacts_per_cycle_back": float(np.sum(self.impact_flank == FLANK_BACK)) / self.observed_cycles,
+            "chatter_speed_tol": self.v_tol,
+            "time_unit": "s" if self.params is not None else "1/omega",
+        }
+        if self.params is not None:
+            d["impacts_per_s"] = self.events.impacts_per_s
+            d["speed_rpm"] = self.params.speed_rpm
+            d["parameters"] = self.params.to_dict()
+        else:
+            d["driver_motion"] = self.driver.to_dict()
+        lim = max_impacts if max_impacts is not None else None
+        d["impacts"] = self.impacts_list(lim)
+        d["impacts_truncated"] = bool(lim is not None and n > lim)
+        return d
+
+
+def _finite_or_none(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
+
+
+# --------------------------------------------------------------------------- #
+# dimensionless solver
+# --------------------------------------------------------------------------- #
+def _check_groups(gamma: float, eta: float, restitution: float) -> None:
+    for name, v in (("gamma", gamma), ("eta", eta), ("restitution", restitution)):
+        if not isinstance(v, (int, float, np.floating, np.integer)) or isinstance(v, bool) or math.isnan(v):
+            raise ParameterError(f"{name}={v!r} must be a number")
+    if not gamma > 0:
+        raise ParameterError(f"gamma={gamma} must be > 0")
+    if not eta > 0:
+        raise ParameterError(f"eta={eta} must be > 0")
+    if not (0.0 <= restitution <= 1.0):
+        raise ParameterError(f"restitution={restitution} must be in [0, 1]")
+
+
+def simulate_dimless(
+    gamma: float,
+    eta: float,
+    restitution: float,
+    *,
+    cycles: int = 200,
+    transient_cycles: int = 100,
+    driver: Driver | None = None,
+    v_tol: float = DEFAULT_V_TOL,
+    initial: tuple[float, float, float] | None = None,
+    trajectory: bool = False,
+    samples_per_cycle: int = 256,
+    trajectory_cycles: int | None = None,
+    max_events: int = 50_000_000,
+    _params: ImpactParams | None = None,
+) -> ImpactResult:
+    """Exact event-driven solution of the dimensionless impact model.
+
+    Parameters
+    ----------
+    gamma : float
+        ``Gamma = m2 X1 omega^2 / R2`` (> 0; ``inf`` means no drag).
+    eta : float
+        Backlash ``x_eta / X1`` (> 0; ``inf`` means no back flank).
+    restitution : float
+        Coefficient of restitution ``e`` in [0, 1].
+    cycles : int
+        Forcing cycles simulated (tau from 0 to ``2 pi cycles``).
+    transient_cycles : int
+        Cycles discarded before impacts are reported (< ``cycles``).
+    driver : Driver, optional
+        Driver motion ``x1/X1``; default ``sin(tau)``.
+    v_tol : float
+        Chatter cut-off [X1 omega] (REFERENCE §1.2 implementation note).
+    initial : (tau0, zeta0, zeta_dot0), optional
+        Start in flight from this state instead of resting on the drive flank at
+        ``tau = 0`` (``0 < zeta0 < eta``, or on a flank with a velocity away from it).
+    trajectory : bool
+        Also return sampled histories.
+    samples_per_cycle : int
+        Trajectory samples per forcing cycle.
+    trajectory_cycles : int, optional
+        Sample only the last this many cycles (default: all after the transient).
+    max_events : int
+        Upper bound on computed events (impacts and releases).
+
+    Returns
+    -------
+    ImpactResult
+
+    Raises
+    ------
+    ParameterError
+        Invalid groups or cycle counts.
+    SolverError
+        More than ``max_events`` events.
+
+    Examples
+    --------
+    >>> r = simulate_dimless(2.0, 0.5, 0.0, cycles=20, transient_cycles=10)
+    >>> r.regime, r.period_cycles
+    ('double_sided', 1)
+    """
+    _check_groups(gamma, eta, restitution)
+    if not (isinstance(cycles, (int, np.integer)) and cycles >= 1):
+        raise ParameterError(f"cycles={cycles!r} must be an integer >= 1")
+    if not (isinstance(transient_cycles, (int, np.integer)) and transient_cycles >= 0):
+        raise ParameterError(f"transient_cycles={transient_cycles!r} must be an integer >= 0")
+    if transient_cycles >= cycles:
+        raise ParameterError(f"cycles={cycles} must exceed transient_cycles={transient_cycles}")
+    if not (v_tol > 0 and math.isfinite(v_tol)):
+        raise ParameterError(f"v_tol={v_tol} must be > 0")
+    from . import _impact_kernels as K
+
+    drv = driver if driver is not None else harmonic_driver()
+    a = np.ascontiguousarray(drv.amplitudes, dtype=float)
+    n = np.ascontiguousarray(drv.multiples, dtype=float)
+    p = np.ascontiguousarray(drv.phases, dtype=float)
+    L = int(drv.period_cycles)
+    period = 2.0 * math.pi * L
+    invg = 0.0 if math.isinf(gamma) else 1.0 / float(gamma)
+    eta_f = float(eta)
+    nsamp = max(64, int(32 * float(np.max(n)) * L))
+    splits, signs = K.find_splits(a, n, p, invg, period, nsamp)
+
+    tau_end = 2.0 * math.pi * cycles
+    kend = int(tau_end // period)
+    tend = tau_end - kend * period
+    if initial is None:
+        mode, kper, t0, z0, u0 = K.MODE_STICK_DRIVE, 0, 0.0, 0.0, 0.0
+    else:
+        tau0, z0, u0 = (float(x) for x in initial)
+        if not (0.0 <= z0 <= eta_f) or not (0.0 <= tau0 < tau_end):
+            raise ParameterError(f"initial={initial} must have 0 <= zeta0 <= eta and 0 <= tau0 < 2 pi cycles")
+        kper = int(tau0 // period)
+        t0 = tau0 - kper * period
+        mode = K.MODE_FLIGHT
+
+    chunks = []
+    count_total = 0
+    cap = int(min(max_events, max(1024, 8 * cycles + 64)))
+    while True:
+        kind = np.empty(cap, dtype=np.int8)
+        kk = np.empty(cap, dtype=np.int64)
+        tt = np.empty(cap)
+        um = np.empty(cap)
+        up = np.empty(cap)
+        st = np.empty(cap, dtype=np.bool_)
+        status, cnt, mode, kper, t0, z0, u0 = K.run_events(
+            a, n, p, invg, eta_f, float(restitution), float(v_tol), splits, signs, period,
+            mode, kper, t0, z0, u0, kend, tend, kind, kk, tt, um, up, st, 0,
+        )
+        chunks.append((kind[:cnt], kk[:cnt], tt[:cnt], um[:cnt], up[:cnt], st[:cnt]))
+        count_total += cnt
+        if status == K.STATUS_DONE:
+            break
+        if count_total >= max_events:
+            raise SolverError(
+                f"more than max_events={max_events} events in {cycles} cycles "
+                f"(gamma={gamma}, eta={eta}, restitution={restitution}); raise max_events or v_tol"
+            )
+        cap = int(min(max_events - count_total, cap * 2))
+
+    kind = np.concatenate([c[0] for c in chunks])
+    kk = np.concatenate([c[1] for c in chunks])
+    tt = np.concatenate([c[2] for c in chunks])
+    um = np.concatenate([c[3] for c in chunks])
+    up = np.concatenate([c[4] for c in chunks])
+    st = np.concatenate([c[5] for c in chunks])
+
+    # cycle and phase from (period count, local time) without loss of precision
+    two_pi = 2.0 * math.pi
+    sub = np.floor(tt / two_pi).astype(np.int64)
+    phase = tt - sub * two_pi
+    fix = phase >= two_pi
+    sub[fix] += 1
+    phase[fix] -= two_pi
+    cyc = kk * L + sub
+    tau = kk * period + tt
+
+    is_imp = (kind == K.KIND_IMPACT_DRIVE) | (kind == K.KIND_IMPACT_BACK)
+    rep = cyc >= transient_cycles
+    sel = is_imp & rep
+    flank = np.where(kind[sel] == K.KIND_IMPACT_DRIVE, FLANK_DRIVE, FLANK_BACK).astype(np.int8)
+    speed = np.abs(um[sel])
+    rsel = (~is_imp) & rep
+    n_obs = cycles - transient_cycles
+    e = float(restitution)
+    p_r = float(np.sum(0.5 * (1.0 - e * e) * speed**2)) / (two_pi * n_obs)
+    period_c = detect_period(cyc[sel], phase[sel], flank, speed, n_obs, first_cycle=transient_cycles)
+    regime = classify_regime(flank, period_c)
+
+    # dimensional events
+    if _params is not None:
+        m2, X1, om = _params.m2_kg, _params.X1_m, _params.omega_rad_s
+        kstiff = _params.mesh_stiffness_N_per_m
+    else:
+        m2, X1, om, kstiff = 1.0, 1.0, 1.0, 3.0e8
+    v = speed * X1 * om
+    events = ImpactEvents(
+        t_s=tau[sel] / om,
+        flank=flank,
+        speed_m_s=v,
+        impulse_N_s=m2 * (1.0 + e) * v,
+        energy_J=0.5 * m2 * (1.0 - e * e) * v**2,
+        sticks=st[sel].copy(),
+        t_start_s=two_pi * transient_cycles / om,
+        duration_s=two_pi * n_obs / om,
+        effective_mass_kg=m2,
+        contact_stiffness_N_per_m=kstiff,
+        extra={"phase_rad": phase[sel].copy(), "cycle": cyc[sel].copy()},
+    )
+    traj = None
+    if trajectory:
+        c0 = transient_cycles if trajectory_cycles is None else max(transient_cycles, cycles - int(trajectory_cycles))
+        ns = int(samples_per_cycle) * (cycles - c0)
+        taus = two_pi * c0 + np.arange(ns + 1) * (two_pi / samples_per_cycle)
+        traj = _sample(drv, invg, eta_f, taus, kind, tau, up, st, initial)
+    return ImpactResult(
+        gamma=float(gamma), eta=eta_f, restitution=e, cycles=int(cycles), transient_cycles=int(transient_cycles),
+        impact_tau=tau[sel], impact_cycle=cyc[sel], impact_phase_rad=phase[sel], impact_flank=flank,
+        impact_speed=speed, impact_sticks=st[sel].copy(),
+        release_tau=tau[rsel],
+        release_flank=np.where(kind[rsel] == K.KIND_RELEASE_DRIVE, FLANK_DRIVE, FLANK_BACK).astype(np.int8),
+        regime=regime, period_cycles=period_c, impacts_per_cycle=float(sel.sum()) / n_obs,
+        rattle_power_dimless=p_r,
+        rattle_power_W=p_r * _params.power_scale_W if _params is not None else None,
+        events=events, params=_params, driver=drv, trajectory=traj,
+        final_state={"mode": int(mode), "tau": float(kper * period + t0), "zeta": float(z0), "zeta_dot": float(u0)},
+        n_events=int(kind.size), v_tol=float(v_tol),
+    )
+
+
+def _sample(drv: Driver, invg: float, eta: float, taus, kind, tau_ev, up, st, initial) -> dict:
+    """Histories at ``taus`` from the event list (closed-form flight between events)."""
+    from . import _impact_kernels as K
+
+    # anchors: state just after each event
+    a_tau = [0.0]
+    a_z = [0.0]
+    a_u = [0.0]
+    a_stick = [1]  # 1 drive, 2 back, 0 flight
+    if initial is not None:
+        a_tau, a_z, a_u, a_stick = [float(initial[0])], [float(initial[1])], [float(initial[2])], [0]
+    is_drive = kind == K.KIND_IMPACT_DRIVE
+    is_back = kind == K.KIND_IMPACT_BACK
+    zpos = np.where(is_drive | (kind == K.KIND_RELEASE_DRIVE), 0.0, eta)
+    mode = np.zeros(kind.size, dtype=np.int64)
+    mode[is_drive & st] = 1
+    mode[is_back & st] = 2
+    u = np.where(st | ~(is_drive | is_back), 0.0, up)
+    A_tau = np.concatenate([a_tau, tau_ev])
+    A_z = np.concatenate([a_z, zpos])
+    A_u = np.concatenate([a_u, u])
+    A_m = np.concatenate([a_stick, mode])
+    idx = np.searchsorted(A_tau, taus, side="right") - 1
+    idx = np.clip(idx, 0, A_tau.size - 1)
+    t0 = A_tau[idx]
+    dt = taus - t0
+    s = drv.s
+    ds = drv.ds
+    zeta = A_z[idx] + A_u[idx] * dt - (s(taus) - s(t0) - ds(t0) * dt) - 0.5 * invg * dt**2
+    zdot = A_u[idx] - (ds(taus) - ds(t0)) - invg * dt
+    m = A_m[idx]
+    zeta = np.where(m == 1, 0.0, np.where(m == 2, eta, zeta))
+    zdot = np.where(m > 0, 0.0, zdot)
+    x1 = s(taus)
+    v1 = ds(taus)
+    return {
+        "tau": taus, "x1": x1, "x2": x1 + zeta, "zeta": zeta, "zeta_dot": zdot, "v1": v1, "v2": v1 + zdot,
+    }
+
+
+# --------------------------------------------------------------------------- #
+# physical form
+# --------------------------------------------------------------------------- #
+def _engine_harmonics(ecfg) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
+    """Engine orders, amplitudes [N m], phases [rad] (T = T0 + sum A sin(o theta + phi))."""
+    try:
+        from ..engine import engine_torque
+    except ImportError:  # pragma: no cover - private fallback while the engine module is missing
+        warnings.warn(
+            "rattlediag.engine is not available: using the 4-cylinder harmonics of REFERENCE §4.2",
+            RattleDiagWarning, stacklevel=3,
+        )
+        return (np.array([2.0, 4.0, 6.0, 8.0]), np.array([283.19, 157.99, 76.98, 36.31]), np.zeros(4),
+                "REFERENCE §4.2 fallback")
+    et = engine_torque(ecfg)
+    o = np.asarray(et.orders, dtype=float)
+    A = np.asarray(et.amplitudes_Nm, dtype=float)
+    ph = np.asarray(et.phases_rad, dtype=float)
+    keep = o > 0
+    return o[keep], A[keep], ph[keep], "rattlediag.engine.engine_torque"
+
+
+def _receptance_driveline(cfg, w: np.ndarray, rb1: float) -> np.ndarray:
+    """Complex x1/T_e [m/(N m)] of the linearised driveline at angular frequencies ``w``."""
+    d, c = cfg.driveline, cfg.clutch
+    I1, I2, I3 = d.flywheel_inertia_kg_m2, d.hub_inertia_kg_m2, d.input_gear_inertia_kg_m2
+    kc, cc = c.stage1_stiffness_Nm_per_rad, c.stage1_damping_Nm_s_per_rad
+    ks, cs = d.shaft_stiffness_Nm_per_rad, d.shaft_damping_Nm_s_per_rad
+    c3 = d.input_drag_coefficient_Nm_s_per_rad
+    Kx = np.array([[kc, -kc, 0.0], [-kc, kc + ks, -ks], [0.0, -ks, ks]])
+    Cx = np.array([[cc, -cc, 0.0], [-cc, cc + cs, -cs], [0.0, -cs, cs + c3]])
+    M = np.diag([I1, I2, I3])
+    out = np.empty(w.size, dtype=complex)
+    rhs = np.array([1.0, 0.0, 0.0], dtype=complex)
+    for i, wi in enumerate(w):
+        th = np.linalg.solve(Kx - wi**2 * M + 1j * wi * Cx, rhs)
+        out[i] = rb1 * th[2]
+    return out
+
+
+def physical_params(cfg, *, speed_rpm: float | None = None) -> ImpactParams:
+    """Physical impact-model parameters and dimensionless groups from a configuration.
+
+    Parameters
+    ----------
+    cfg : rattlediag.config.Config
+        Configuration; the gear is ``cfg.loose_gears[cfg.impact.gear]``.
+    speed_rpm : float, optional
+        Engine speed [rpm] (default ``cfg.engine.speed_rpm``).  With the harmonic
+        driver a given speed sets ``omega`` to the firing frequency (amplitude kept).
+
+    Returns
+    -------
+    ImpactParams
+
+    Notes
+    -----
+    ``m2 = I_loose / r_b2^2``, ``R2 = T_drag / r_b2``, ``x_eta = backlash_m``; the
+    driver as described in the module docstring (engine driver: ``Gamma = Gamma_eff``).
+    """
+    from ..units import firing_frequency_hz
+    from .gears import from_config
+
+    icfg = cfg.impact
+    gear = cfg.gear
+    geo = from_config(gear)
+    rb1, rb2 = geo.base_radius_driver_m, geo.base_radius_loose_m
+    m2 = gear.inertia_kg_m2 / rb2**2
+    R2 = gear.drag_torque_Nm / rb2
+    x_eta = gear.backlash_m
+    e = gear.restitution
+    if speed_rpm is not None and not (math.isfinite(speed_rpm) and speed_rpm > 0):
+        raise ParameterError(f"--speed-rpm={speed_rpm} must be > 0")
+    ecfg = cfg.engine if speed_rpm is None else replace(cfg.engine, speed_rpm=float(speed_rpm))
+    n_f = ecfg.cylinders * 2.0 / ecfg.strokes  # firing order (engine orders per firing)
+    details: dict[str, Any] = {}
+    if icfg.driver == "harmonic":
+        X1 = icfg.amplitude_m
+        f = icfg.frequency_Hz if speed_rpm is None else firing_frequency_hz(speed_rpm, ecfg.cylinders, ecfg.strokes)
+        omega = 2.0 * math.pi * f
+        drv = harmonic_driver()
+        rpm_out = None if speed_rpm is None else float(speed_rpm)
+    else:
+        orders, A, ph, src = _engine_harmonics(ecfg)
+        Omega = ecfg.speed_rpm * 2.0 * math.pi / 60.0
+        omega = n_f * Omega
+        w = orders * Omega
+        if icfg.equivalent_system == "driveline":
+            H = _receptance_driveline(cfg, w, rb1)
+        else:
+            m_eq, c_eq, k_eq = (
+                icfg.equivalent_mass_kg, icfg.equivalent_damping_N_s_per_m, icfg.equivalent_stiffness_N_per_m,
+            )
+            H = (1.0 / rb1) / (k_eq - m_eq * w**2 + 1j * c_eq * w)
+        Xk = np.abs(H) * A  # x1 harmonic amplitudes [m]
+        psi = ph + np.angle(H)
+        mult = orders / n_f
+        L = _period_cycles(mult)
+        # X1 from the peak deceleration: -x1'' = sum Xk w^2 sin(...)
+        amax = _max_trig(Xk * w**2, mult, psi, L)
+        if not amax > 0:
+            raise ParameterError("engine driver: the equivalent system gives no driver motion")
+        X1 = amax / omega**2
+        drv = Driver(Xk / X1, mult, psi, L, f"engine ({src}, equivalent system '{icfg.equivalent_system}')")
+        rpm_out = float(ecfg.speed_rpm)
+        D = 1.0 / (rb1 * H)  # dynamic stiffness on the line of action [N/m]
+        details = {
+            "equivalent_system": icfg.equivalent_system,
+            "max_decel_m_s2": float(amax),
+            "gamma_eff": float(m2 * amax / R2) if R2 > 0 else None,
+            "x1_harmonics": [
+                {"order": float(o), "amplitude_m": float(x), "phase_rad": float(q),
+                 "dynamic_stiffness_N_per_m": [float(dd.real), float(dd.imag)]}
+                for o, x, q, dd in zip(orders, Xk, psi, D)
+            ],
+        }
+    gamma = m2 * X1 * omega**2 / R2 if R2 > 0 else math.inf
+    eta = x_eta / X1
+    C_M = R2 / (m2 * omega**2 * x_eta)
+    return ImpactParams(
+        m2_kg=m2, R2_N=R2, X1_m=X1, omega_rad_s=omega, x_eta_m=x_eta, restitution=e, gamma=gamma, eta=eta,
+        C_M=C_M, C_s=eta, driver=drv, driver_kind=icfg.driver, speed_rpm=rpm_out,
+        base_radius_driver_m=rb1, base_radius_loose_m=rb2, mesh_stiffness_N_per_m=gear.mesh_stiffness_N_per_m,
+        details=details,
+    )
+
+
+def _period_cycles(mult: np.ndarray) -> int:
+    """Smallest L with every ``n_k L`` an integer (driver period in forcing cycles)."""
+    L = 1
+    for m in mult:
+        fr = Fraction(float(m)).limit_denominator(64)
+        if abs(float(fr) - m) > 1e-9:
+            raise ParameterError(f"engine order ratio {m} is not rational with a small denominator")
+        L = L * fr.denominator // math.gcd(L, fr.denominator)
+    return L
+
+
+def _max_trig(c: np.ndarray, n: np.ndarray, p: np.ndarray, L: int) -> float:
+    """``max_tau sum c_k sin(n_k tau + p_k)`` over one period ``2 pi L`` (sampled, then Newton)."""
+    N = int(max(4096, 64 * np.max(n) * L))
+    t = np.arange(N) * (2.0 * math.pi * L / N)
+    g = np.sin(np.outer(t, n) + p) @ c
+    x = t[int(np.argmax(g))]
+    for _ in range(30):
+        d1 = np.sum(c * n * np.cos(n * x + p))
+        d2 = -np.sum(c * n**2 * np.sin(n * x + p))
+        if d2 >= 0:
+            break
+        step = d1 / d2
+        x -= step
+        if abs(step) < 1e-15:
+            break
+    return float(max(np.sum(c * np.sin(n * x + p)), np.max(g)))
+
+
+def simulate(
+    cfg,
+    *,
+    speed_rpm: float | None = None,
+    cycles: int | None = None,
+    transient_cycles: int | None = None,
+    restitution: float | None = None,
+    trajectory: bool = False,
+    samples_per_cycle: int = 256,
+    trajectory_cycles: int | None = None,
+) -> ImpactResult:
+    """Impact model in physical form from a configuration.
+
+    Parameters
+    ----------
+    cfg : rattlediag.config.Config
+        Configuration (gear, drag, backlash, driver; ``[impact]`` cycle counts).
+    speed_rpm : float, optional
+        Engine speed [rpm], overriding ``cfg.engine.speed_rpm``.
+    cycles, transient_cycles : int, optional
+        Override ``impact.cycles`` / ``impact.transient_cycles``.
+    restitution : float, optional
+        Override the gear's restitution.
+    trajectory, samples_per_cycle, trajectory_cycles
+        As in :func:`simulate_dimless`.
+
+    Returns
+    -------
+    ImpactResult
+        ``events`` in SI units (s, m/s, N s, J), ``rattle_power_W`` [W].
+    """
+    prm = physical_params(cfg, speed_rpm=speed_rpm)
+    if restitution is not None:
+        _check_groups(1.0, 1.0, restitution)
+        prm = replace(prm, restitution=float(restitution))
+    icfg = cfg.impact
+    cyc = icfg.cycles if cycles is None else cycles
+    tr = icfg.transient_cycles if transient_cycles is None else transient_cycles
+    return simulate_dimless(
+        prm.gamma, prm.eta, prm.restitution, cycles=cyc, transient_cycles=tr, driver=prm.driver,
+        v_tol=icfg.chatter_speed_tol, trajectory=trajectory, samples_per_cycle=samples_per_cycle,
+        trajectory_cycles=trajectory_cycles, _params=prm,
+    )

@@ -23,7 +23,8 @@ from .cycle import (
     indicator_points,
     indicator_pressure,
 )
-from .fourier import fourier_eval, harmonics, truncation_error
+from .fourier import cycle_spectrum, fourier_eval, harmonics, truncation_error
+from .report import EngineReport, RandomCycles, engine_report, scatter_active
 from .kinematics import Geometry, piston_travel, piston_travel_d1, piston_travel_d2
 from .scatter import CycleDraws, draw_cycle_params, random_cycles_torque
 from .torque import (
@@ -62,6 +63,11 @@ __all__ = [
     "harmonics",
     "fourier_eval",
     "truncation_error",
+    "cycle_spectrum",
+    "EngineReport",
+    "RandomCycles",
+    "engine_report",
+    "scatter_active",
     "PressureTrace",
     "read_pressure_trace",
     "write_pressure_trace",

@@ -17,6 +17,7 @@ __all__ = [
     "fundamental_index",
     "fourier_eval",
     "truncation_error",
+    "cycle_spectrum",
 ]
 
 
@@ -85,3 +86,39 @@ def truncation_error(torque_Nm, series_Nm) -> float:
     if fluct == 0.0:
         return 0.0
     return float(np.sqrt(np.mean((y - f) ** 2)) / fluct)
+
+
+def cycle_spectrum(torque_Nm, n_per_cycle: int, cycle_rad: float):
+    """Order spectrum of consecutive cycles, averaged over the cycles.
+
+    Parameters
+    ----------
+    torque_Nm : ndarray, shape (n_cycles * n_per_cycle,)
+        Torque [N m] over consecutive cycles on a uniform grid.
+    n_per_cycle : int
+        Samples per cycle.
+    cycle_rad : float
+        Crank angle of one cycle [rad].
+
+    Returns
+    -------
+    mean_Nm : float
+        Mean torque [N m].
+    orders : ndarray
+        Orders m · 2π/cycle_rad (half orders for a 4π cycle).
+    amplitudes_Nm : ndarray
+        Power average over cycles, ``sqrt(mean_j A_j²)`` [N m]: random
+        cycle-to-cycle components keep their level instead of averaging out.
+    phases_rad : ndarray
+        Phase of the cycle-averaged complex coefficient (sine form).
+    """
+    y = np.asarray(torque_Nm, dtype=float).reshape(-1, n_per_cycle)
+    c = np.fft.rfft(y, axis=1) / n_per_cycle
+    m = np.arange(1, n_per_cycle // 2 + 1)
+    cm = c[:, 1 : n_per_cycle // 2 + 1]
+    scale = np.full(m.size, 2.0)
+    if n_per_cycle % 2 == 0:
+        scale[-1] = 1.0
+    amp = scale * np.sqrt(np.mean(np.abs(cm) ** 2, axis=0))
+    phase = np.angle(np.exp(1j * (np.angle(cm.mean(axis=0)) + 0.5 * math.pi)))
+    return float(y.mean()), m * (2.0 * math.pi / cycle_rad), amp, phase

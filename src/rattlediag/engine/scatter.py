@@ -12,7 +12,9 @@ cycle is a valid cycle:
   ``n2_close = ln(p_max / p_r) / ln(ε_c / ρ)``: the expansion ends at BDC at
   ``p6 >= p_r`` so that the blow-down 6→7 lowers the pressure to the exhaust
   pressure (closing point 7); n2_close is evaluated with the drawn n1, λ_p of
-  the same cylinder and cycle.
+  the same cylinder and cycle.  Should a drawn (n1, λ_p) leave no valid n2
+  (n2_close < exponent_min), that pair is drawn again (rejection).  A nominal
+  n2 above n2_close is thus cut by the bound (with n2_sd = 0: clipped to it).
 
 Truncation is done by inverse-CDF sampling of the truncated normal (no
 clipping, so no probability mass piles up on a limit); with all standard
@@ -34,6 +36,8 @@ from ..units import BAR, rpm_to_rad_s
 from .cycle import CycleParams, constant_pressure_end, cycle_length_rad
 from .kinematics import Geometry
 from .torque import cylinder_inertia_torque, firing_angles_rad, grid
+
+_MAX_REDRAWS = 100
 
 __all__ = ["CycleDraws", "draw_cycle_params", "random_cycles_torque", "truncated_normal"]
 
@@ -107,17 +111,35 @@ def draw_cycle_params(ecfg, n_cycles: int | None = None) -> CycleDraws:
         )
     size = (n, ecfg.cylinders)
     rng = np.random.default_rng(var.seed)
-    n1 = truncated_normal(rng, ecfg.n_compression, var.n_compression_sd, var.exponent_min, var.exponent_max, size)
-    lam = truncated_normal(rng, ecfg.pressure_rise_ratio, var.pressure_rise_ratio_sd, 1.0,
-                           var.pressure_rise_ratio_max, size)
     eps, rho = ecfg.compression_ratio, ecfg.pre_expansion_ratio
     pa, pr = ecfg.intake_pressure_bar * BAR, ecfg.exhaust_pressure_bar * BAR
+
+    def draw_n1_lam(shape):
+        a = truncated_normal(rng, ecfg.n_compression, var.n_compression_sd, var.exponent_min, var.exponent_max, shape)
+        b = truncated_normal(rng, ecfg.pressure_rise_ratio, var.pressure_rise_ratio_sd, 1.0,
+                             var.pressure_rise_ratio_max, shape)
+        return a, b
+
+    n1, lam = draw_n1_lam(size)
+    # largest n2 that keeps p6 = p_max (rho/eps)^n2 >= p_r (closing point 7)
+    close = lambda n1_, lam_: np.log(lam_ * pa * eps**n1_ / pr) / math.log(eps / rho)  # noqa: E731
+    n2_close = close(n1, lam)
+    bad = n2_close < var.exponent_min
+    for _ in range(_MAX_REDRAWS):  # rejection: such (n1, lambda_p) leave no valid n2
+        if not bad.any():
+            break
+        k = int(bad.sum())
+        n1[bad], lam[bad] = draw_n1_lam(k)
+        n2_close[bad] = close(n1[bad], lam[bad])
+        bad = n2_close < var.exponent_min
+    if bad.any():
+        raise ParameterError(
+            "engine.variation: no valid cycle can be drawn: with these n_compression, pressure_rise_ratio and "
+            f"limits the expansion cannot end above exhaust_pressure_bar={ecfg.exhaust_pressure_bar:g} "
+            f"with n_expansion >= engine.variation.exponent_min={var.exponent_min:g}"
+        )
     pmax = lam * pa * eps**n1
-    n2_close = np.log(pmax / pr) / math.log(eps / rho)
-    # the nominal n2 is kept reachable: a nominal cycle that itself violates the closing
-    # condition (p6 < p_r) stays as configured, only the scatter is bounded by it
-    high = np.maximum(np.minimum(var.exponent_max, n2_close), min(ecfg.n_expansion, var.exponent_max))
-    high = np.maximum(high, var.exponent_min)
+    high = np.minimum(var.exponent_max, n2_close)
     n2 = truncated_normal(rng, ecfg.n_expansion, var.n_expansion_sd, var.exponent_min, high, size)
     p6 = pmax * (rho / eps) ** n2
     return CycleDraws(n1, n2, lam, pmax, p6)

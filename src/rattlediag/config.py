@@ -340,6 +340,9 @@ class LooseGearConfig(_Section):
     )
     restitution: float = param(0.5, doc="coefficient of restitution of the tooth impacts", ge=0, le=1)
     mesh_stiffness_N_per_m: float = param(3.0e8, doc="mean mesh stiffness k_g [N/m]", gt=0)
+    mesh_stiffness_ratio: float = param(
+        1.5, doc="mesh stiffness with n+1 tooth pairs over that with n pairs (1 = constant mesh)", ge=1, le=4
+    )
     pitch_deviation_m: tuple[float, ...] = param(
         (), doc="single-pitch deviation per loose-gear tooth [m], repeating each revolution; [] = none"
     )
@@ -376,6 +379,12 @@ class DrivelineConfig(_Section):
     transient_s: float = param(1.0, doc="simulated and discarded before results [s]", ge=0, le=3600)
     sample_rate_Hz: float = param(20000.0, doc="rate of the returned histories [Hz]", gt=0, le=1e6)
     rtol: float = param(1e-8, doc="relative tolerance of the integrator", gt=0, lt=1)
+    governor_bandwidth_Hz: float = param(
+        0.2, doc="bandwidth of the idle-speed governor holding the mean engine speed (0 = off) [Hz]", ge=0, le=5
+    )
+    impact_speed_min_m_s: float = param(
+        1.0e-4, doc="contacts entered slower than this are not counted as impacts [m/s]", ge=0
+    )
 
 
 @_dc

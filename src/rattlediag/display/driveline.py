@@ -1,0 +1,98 @@
+"""Plots of the driveline model (matplotlib on Agg via display._common)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ._common import new_figure, save
+
+__all__ = ["plot_phase_plane", "plot_time_history", "plot_clutch_characteristic", "plot_modes"]
+
+
+def _finish(fig, ax, path):
+    if path is not None:
+        save(fig, path)
+    return ax
+
+
+def plot_phase_plane(res, *, gear: int | None = None, ax=None, path=None):
+    """Relative mesh motion in the phase plane with the backlash band (paper Fig. 8).
+
+    Horizontal: position in the backlash ``-x`` [mm] (0 drive flank, ``b`` back flank);
+    vertical: relative velocity [m/s] (finite differences of the history).
+    """
+    g = res.selected if gear is None else gear
+    fig = None
+    if ax is None:
+        fig, ax = new_figure(figsize=(7.0, 5.0))
+    x = -res.mesh_displacement_m[g]
+    t = res.t_s
+    v = np.gradient(x, t) if t.size > 1 else np.zeros_like(x)
+    b = res.backlash_m[g]
+    ax.axvspan(0.0, b * 1e3, color="0.92", label="backlash")
+    ax.axvline(0.0, color="k", lw=0.8)
+    ax.axvline(b * 1e3, color="k", lw=0.8)
+    ax.plot(x * 1e3, v, lw=0.5, color="C0")
+    ax.set_xlabel("relative displacement in the backlash -x [mm] (0: drive flank)")
+    ax.set_ylabel("relative velocity [m/s]")
+    ax.set_title(f"phase plane, gear {res.gear_names[g]!r}, {res.speed_rpm:g} rpm ({res.regime})")
+    ax.legend(loc="upper right")
+    return _finish(fig, ax, path) if fig is not None else ax
+
+
+def plot_time_history(res, *, gear: int | None = None, window_s: float | None = None, path=None):
+    """Time history (paper Fig. 9): input-gear acceleration, gap position, mesh force."""
+    g = res.selected if gear is None else gear
+    fig, axs = new_figure(3, 1, figsize=(9.0, 7.0), sharex=True)
+    t = res.t_s
+    if window_s is None:
+        window_s = min(res.duration_s, 8.0 * 2.0 * math.pi / max(res.groups.get("omega_rad_s", 1.0), 1e-9))
+    sel = t <= t[0] + window_s if t.size else slice(None)
+    r = res.t_s[sel]
+    axs[0].plot(r, res.acceleration_rad_s2[2][sel], lw=0.6)
+    axs[0].set_ylabel("input gear accel. [rad/s²]")
+    b = res.backlash_m[g]
+    axs[1].axhspan(0.0, b * 1e3, color="0.92")
+    axs[1].plot(r, -res.mesh_displacement_m[g][sel] * 1e3, lw=0.6, color="C1")
+    axs[1].set_ylabel("-x [mm] (0 drive, b back)")
+    axs[2].plot(r, res.mesh_force_N[g][sel], lw=0.6, color="C2")
+    axs[2].set_ylabel("mesh force [N]")
+    axs[2].set_xlabel("time [s]")
+    axs[0].set_title(f"gear {res.gear_names[g]!r} at {res.speed_rpm:g} rpm: {res.regime}, "
+                     f"{res.impacts_per_s:.0f} impacts/s")
+    return _finish(fig, axs, path)
+
+
+def plot_clutch_characteristic(ccfg, *, path=None):
+    """Torque vs twist of the dual-stage clutch with the hysteresis of each stage."""
+    from ..models.clutch import hysteresis_loop
+
+    phi, up, down = hysteresis_loop(ccfg)
+    fig, ax = new_figure(figsize=(7.0, 4.5))
+    deg = np.degrees(phi)
+    ax.plot(deg, up, label="loading (twist rate > 0)")
+    ax.plot(deg, down, label="unloading (twist rate < 0)")
+    for s in (-1, 1):
+        ax.axvline(s * ccfg.transition_angle_deg, color="0.6", ls="--", lw=0.8)
+    ax.set_xlabel("clutch twist [deg]")
+    ax.set_ylabel("clutch torque [N m]")
+    ax.set_title("dual-stage clutch characteristic")
+    ax.legend()
+    return _finish(fig, ax, path)
+
+
+def plot_modes(modes, *, path=None):
+    """Mode shapes and natural frequencies of the linearised driveline (one panel per clutch stage)."""
+    fig, axs = new_figure(1, len(modes), figsize=(5.0 * len(modes), 4.5), squeeze=False)
+    for ax, m in zip(axs[0], modes):
+        n = len(m.dof_names)
+        for k in range(1, n):
+            ax.plot(range(n), m.shapes[:, k], marker="o", label=f"{m.frequencies_Hz[k]:.2f} Hz")
+        ax.set_xticks(range(n))
+        ax.set_xticklabels(m.dof_names, rotation=30)
+        ax.set_ylabel("mode shape (angle, max 1)")
+        ax.set_title(f"linearised, clutch stage {m.clutch_stage}")
+        ax.legend(fontsize=8)
+    return _finish(fig, axs, path)

@@ -1,0 +1,952 @@
+"""The 4-DOF neutral-rattle driveline (REFERENCE §3): flywheel, dual-stage clutch,
+clutch hub, input shaft, input gear and one or more loose gears in their backlash.
+
+Equations of motion (vibratory angles ``phi_i = theta_i - Omega_i t`` about the
+nominal rotation; ``Omega`` engine speed, ``Omega_4 = Omega r3/r4`` per loose gear)::
+
+    I1 phi1'' = T_net(theta1) - T_gov - T_c(phi1 - phi2, phi1' - phi2')
+    I2 phi2'' = T_c - k_s (phi2 - phi3) - c_s (phi2' - phi3')
+    I3 phi3'' = k_s (phi2 - phi3) + c_s (phi2' - phi3') - T_d3(Omega + phi3') - sum_g r3_g W_g
+    I4 phi4'' = (r4 + x_er') W - T_d4(Omega_4 + phi4')                      (per gear g)
+    W = k_g(t) F(x) + c_g x' [contact],  x = r3 phi3 - r4 phi4 - x_er(theta4)
+
+with ``F`` the dead-zone law (x > 0 drive flank, -b <= x <= 0 separated, x < -b back
+flank), ``k_g`` the rectangular mesh-stiffness wave from the contact ratio
+(:mod:`~rattlediag.models.mesh`), ``T_c`` the dual-stage clutch
+(:mod:`~rattlediag.models.clutch`), drags ``T_d = T_d0 tanh(w/1 rad/s) + c_h w`` on
+the absolute speed ``w`` (speed-dependent, and through ``c_h`` dependent on the
+vibration velocity).
+
+Governed idle
+    The engine's mean torque is replaced by the mean load: the drag torques at the
+    nominal speed reduced to the crank (the rest of the indicated torque covers the
+    engine's own friction).  So ``T_net = T_load + s (T_e(theta1) - mean T_e)``, with
+    ``T_e`` the engine model's torque at the actual crank angle and ``s`` a scale
+    (1 by default).  A weak PI governor ``T_gov = k_i phi1 + k_p w_f`` (``w_f`` the
+    flywheel speed low-passed at 10 times the bandwidth, critically damped loop of
+    ``driveline.governor_bandwidth_Hz``, 0.2 Hz by default) removes the residual
+    drift from the impact losses; at the firing frequency its torque is below 0.1 % of
+    the engine torque.
+
+Integration
+    Dormand-Prince 5(4) with error control and 4th-order dense output, compiled with
+    numba.  Every contact change (entering and leaving the backlash on either
+    flank), every clutch stage change and every mesh-stiffness switch is an event
+    located by root finding on the dense output to 1e-9 of the step; the step then
+    restarts at the event with the new force law, so no step straddles a
+    discontinuity and no fixed step smears an impact.
+
+Results
+    Impacts are contact entries (drive or back flank) faster than
+    ``driveline.impact_speed_min_m_s``.  Per impact: speed = relative normal velocity
+    on the line of action just before contact; energy lost
+    ``1/2 m_e (1 - e^2) v^2`` and impulse ``m_e (1 + e) v`` of the equivalent rigid
+    two-body impact (``m_e`` reduced mass, or the loose-gear mass when the input-gear
+    motion is prescribed).  For the penalty contact with ``c_g`` set from ``e`` this is
+    exactly the energy the mesh damper dissipates in an isolated contact; the
+    integrated force and damper dissipation of each contact episode are kept in
+    ``events[g].extra`` (``contact_impulse_N_s``, ``contact_dissipation_J``) and the
+    tests compare the two.
+    Regime (flank-based, per gear): ``no_impact`` without impacts; ``double_sided``
+    if a back-flank impact reaches 1 % of the fastest impact speed, else
+    ``single_sided``; ``irregular`` if the impact pattern has no period of at most 16
+    firing cycles within a phase tolerance of 0.02 rad (of the firing cycle) and a
+    speed tolerance of 3 % (impacts slower than 1 % of the fastest ignored).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import ParameterError, RattleDiagWarning, SolverError
+from ..units import rpm_to_rad_s
+from . import gears as _gears
+from . import mesh as _mesh
+from .regime import classify_regime, detect_period
+from .results import FLANK_BACK, FLANK_DRIVE, ImpactEvents, flank_name
+
+__all__ = [
+    "DrivelineSystem",
+    "DrivelineResult",
+    "LinearModes",
+    "build_system",
+    "simulate",
+    "simulate_system",
+    "linear_modes",
+    "firing_frequency_rad_s",
+]
+
+DOF_BASE = ("flywheel", "hub", "input_gear")
+
+# regime tolerances (documented in the module docstring)
+_PHASE_TOL_RAD = 0.02
+_SPEED_RTOL = 0.03
+_SPEED_FLOOR = 0.01
+_MAX_PERIOD = 16
+
+
+# --------------------------------------------------------------------------- #
+# the numeric system
+# --------------------------------------------------------------------------- #
+@dataclass(frozen=True, eq=False)
+class DrivelineSystem:
+    """Validated numeric parameters of one driveline run (SI).
+
+    Built by :func:`build_system` from a configuration; the arrays are the packed
+    parameters of the numba kernel (layout in ``_driveline_kernels``).  Use
+    :meth:`with_gear` to change a loose-gear parameter below the configuration's
+    ranges (e.g. zero backlash) in tests.
+    """
+
+    p: np.ndarray
+    gp: np.ndarray
+    pit: np.ndarray
+    table: np.ndarray
+    gear_names: tuple
+    speed_rpm: float
+    omega_rad_s: float
+    firing_rad_s: float
+    cycle_rad: float
+    restitution: np.ndarray
+    effective_mass_kg: np.ndarray
+    contact_time_s: np.ndarray
+    loose_mass_kg: np.ndarray
+    drag_force_N: np.ndarray
+    selected: int
+    rtol: float
+    atol: np.ndarray
+    excitation: str
+
+    @property
+    def n_gears(self) -> int:
+        return int(self.gp.shape[0])
+
+    def with_gear(self, g: int, **kw) -> "DrivelineSystem":
+        """A copy with loose-gear ``g`` parameters replaced (``backlash_m``, ``drag_torque_Nm``)."""
+        from . import _driveline_kernels as K
+
+        gp = self.gp.copy()
+        for k, v in kw.items():
+            idx = {"backlash_m": K.G_B, "drag_torque_Nm": K.G_TD}[k]
+            gp[g, idx] = float(v)
+        return dataclasses.replace(self, gp=gp)
+
+    def with_param(self, **kw) -> "DrivelineSystem":
+        """A copy with global kernel parameters replaced (names as ``P_*`` without prefix, lower case)."""
+        from . import _driveline_kernels as K
+
+        p = self.p.copy()
+        for k, v in kw.items():
+            p[getattr(K, "P_" + k.upper())] = float(v)
+        return dataclasses.replace(self, p=p)
+
+
+def firing_frequency_rad_s(ecfg, speed_rpm: float | None = None) -> float:
+    """Firing angular frequency [rad/s]: cylinders firings per engine cycle."""
+    n = ecfg.speed_rpm if speed_rpm is None else speed_rpm
+    revs_per_cycle = ecfg.strokes / 2.0
+    return rpm_to_rad_s(n) * ecfg.cylinders / revs_per_cycle
+
+
+def _engine_torque_table(ecfg, excitation: str):
+    """(theta_rad, torque_Nm, period_rad) from the engine model (or a placeholder)."""
+    try:
+        from ..engine import torque_table  # engineer E's API
+    except ImportError:
+        torque_table = None
+    if torque_table is not None:
+        theta, torque, period = torque_table(ecfg, excitation)
+        return np.asarray(theta, float), np.asarray(torque, float), float(period)
+    # private placeholder until the engine model lands: the REFERENCE §4.2 gas-torque
+    # orders of the 4-cylinder example minus the 2nd-order inertia torque
+    warnings.warn(
+        "rattlediag.engine.torque_table is not available: using a harmonic placeholder torque",
+        RattleDiagWarning, stacklevel=3,
+    )
+    cyc = 2.0 * math.pi * ecfg.strokes / 2.0
+    theta = np.linspace(0.0, cyc, 1440, endpoint=False)
+    w = rpm_to_rad_s(ecfg.speed_rpm)
+    r = ecfg.stroke_m / 2.0
+    inertia2 = 2.0 * ecfg.reciprocating_mass_kg * r * r * w * w if ecfg.include_inertia else 0.0
+    torque = 66.9 + (283.19 - inertia2) * np.sin(2 * theta) + 157.99 * np.sin(4 * theta) + 76.98 * np.sin(6 * theta)
+    return theta, torque, cyc
+
+
+def build_system(
+    cfg,
+    *,
+    speed_rpm: float | None = None,
+    torque_table=None,
+    torque_scale: float = 1.0,
+    prescribed_input: dict | None = None,
+) -> DrivelineSystem:
+    """Validate the configuration and pack the kernel parameters.
+
+    Parameters
+    ----------
+    cfg : Config
+        The configuration (sections ``engine``, ``driveline``, ``clutch``, ``loose_gears``).
+    speed_rpm : float, optional
+        Engine speed [rpm]; default ``cfg.engine.speed_rpm``.
+    torque_table : tuple, optional
+        ``(theta_rad, torque_Nm, period_rad)`` replacing the engine model's torque.
+    torque_scale : float
+        Multiplier of the fluctuating part of the engine torque.
+    prescribed_input : dict, optional
+        ``{"amplitude_m": X1, "frequency_Hz": f}``: the input gear moves as
+        ``r3 phi3 = X1 sin(2 pi f t)`` (line of action of the selected gear's driver),
+        the flywheel, clutch and hub are not simulated, and every loose gear is driven
+        by that motion (infinitely heavy driver).
+
+    Raises
+    ------
+    ParameterError
+        Naming the offending key (non-positive inertia, stiffness, backlash, a mesh
+        with contact ratio < 1, ...).
+    """
+    from . import _driveline_kernels as K
+
+    d, c, e = cfg.driveline, cfg.clutch, cfg.engine
+    n_rpm = e.speed_rpm if speed_rpm is None else float(speed_rpm)
+    if not (math.isfinite(n_rpm) and n_rpm > 0):
+        raise ParameterError(f"--speed-rpm={n_rpm} must be > 0")
+    if speed_rpm is not None and n_rpm != e.speed_rpm:
+        from .. import config as _config
+
+        e = _config.replace(cfg, "engine.speed_rpm", n_rpm).engine
+    for key, v in (
+        ("driveline.flywheel_inertia_kg_m2", d.flywheel_inertia_kg_m2),
+        ("driveline.hub_inertia_kg_m2", d.hub_inertia_kg_m2),
+        ("driveline.input_gear_inertia_kg_m2", d.input_gear_inertia_kg_m2),
+        ("driveline.shaft_stiffness_Nm_per_rad", d.shaft_stiffness_Nm_per_rad),
+        ("clutch.stage1_stiffness_Nm_per_rad", c.stage1_stiffness_Nm_per_rad),
+        ("clutch.stage2_stiffness_Nm_per_rad", c.stage2_stiffness_Nm_per_rad),
+        ("clutch.transition_angle_deg", c.transition_angle_deg),
+        ("clutch.smoothing_velocity_rad_per_s", c.smoothing_velocity_rad_per_s),
+    ):
+        if not (math.isfinite(v) and v > 0):
+            raise ParameterError(f"{key}={v} must be > 0")
+    omega = rpm_to_rad_s(n_rpm)
+    w_fire = firing_frequency_rad_s(e, n_rpm)
+    cycle = 2.0 * math.pi * e.strokes / 2.0
+    G = len(cfg.loose_gears)
+    if G < 1:
+        raise ParameterError("loose_gears must list at least one gear pair")
+    gp = np.zeros((G, K.N_G))
+    maxz = max(g.teeth_loose for g in cfg.loose_gears)
+    pit = np.zeros((G, maxz))
+    names, rest, me, tc, m2, r2 = [], [], [], [], [], []
+    presc = prescribed_input is not None
+    load = d.input_drag_torque_Nm + d.input_drag_coefficient_Nm_s_per_rad * omega
+    i_tot = d.flywheel_inertia_kg_m2 + d.hub_inertia_kg_m2 + d.input_gear_inertia_kg_m2
+    for gi, g in enumerate(cfg.loose_gears):
+        key = f"loose_gears[{gi}]"
+        for k, v in (
+            ("inertia_kg_m2", g.inertia_kg_m2), ("backlash_m", g.backlash_m),
+            ("mesh_stiffness_N_per_m", g.mesh_stiffness_N_per_m),
+        ):
+            if not (math.isfinite(v) and v > 0):
+                raise ParameterError(f"{key}.{k}={v} must be > 0")
+        try:
+            geo = _gears.from_config(g)
+            k_lo, k_hi, f_hi, _n = _mesh.stiffness_levels(
+                g.mesh_stiffness_N_per_m, geo.contact_ratio, g.mesh_stiffness_ratio
+            )
+        except ParameterError as exc:
+            raise ParameterError(f"{key} ({g.name!r}): {exc}") from None
+        r3, r4 = geo.base_radius_driver_m, geo.base_radius_loose_m
+        om4 = omega * r3 / r4
+        m_e = g.inertia_kg_m2 / r4**2 if presc else _mesh.reduced_mass(r3, d.input_gear_inertia_kg_m2, r4, g.inertia_kg_m2)
+        cg = _mesh.contact_damping(g.restitution, g.mesh_stiffness_N_per_m, m_e)
+        td4 = g.drag_torque_Nm + g.drag_coefficient_Nm_s_per_rad * om4
+        row = gp[gi]
+        row[K.G_R3], row[K.G_R4], row[K.G_I4], row[K.G_B] = r3, r4, g.inertia_kg_m2, g.backlash_m
+        row[K.G_KLO], row[K.G_KHI], row[K.G_CG] = k_lo, k_hi, cg
+        row[K.G_TD], row[K.G_CH] = g.drag_torque_Nm, g.drag_coefficient_Nm_s_per_rad
+        row[K.G_Z3], row[K.G_FHI], row[K.G_OMEGA4], row[K.G_Z4] = g.teeth_driver, f_hi, om4, g.teeth_loose
+        vary = g.mesh_stiffness_ratio > 1.0 and 0.0 < f_hi
+        row[K.G_VARY] = 1.0 if vary else 0.0
+        if not vary:
+            row[K.G_KLO] = row[K.G_KHI] = g.mesh_stiffness_N_per_m
+        if g.pitch_deviation_m:
+            pos = _mesh.tooth_positions(g.pitch_deviation_m)
+            pit[gi, : pos.size] = pos
+            row[K.G_NPITCH] = pos.size
+        load += td4 * r3 / r4
+        i_tot += g.inertia_kg_m2 * (r3 / r4) ** 2
+        names.append(g.name)
+        rest.append(g.restitution)
+        me.append(m_e)
+        tc.append(_mesh.contact_time(g.restitution, g.mesh_stiffness_N_per_m, m_e))
+        m2.append(g.inertia_kg_m2 / r4**2)
+        r2.append(td4 / r4)
+    # excitation
+    if torque_table is None:
+        theta, torque, period = _engine_torque_table(e, d.excitation)
+    else:
+        theta, torque, period = (np.asarray(torque_table[0], float), np.asarray(torque_table[1], float),
+                                 float(torque_table[2]))
+    if not (np.all(np.isfinite(torque)) and period > 0):
+        raise ParameterError("engine torque table is not finite")
+    n_tab = max(int(theta.size), 64)
+    grid = np.arange(n_tab) * (period / n_tab)
+    table = np.interp(grid, np.mod(theta, period), torque, period=period)
+    p = np.zeros(K.N_P)
+    p[K.P_OMEGA] = omega
+    p[K.P_I1], p[K.P_I2], p[K.P_I3] = d.flywheel_inertia_kg_m2, d.hub_inertia_kg_m2, d.input_gear_inertia_kg_m2
+    p[K.P_KC1], p[K.P_KC2] = c.stage1_stiffness_Nm_per_rad, c.stage2_stiffness_Nm_per_rad
+    p[K.P_PHI1] = math.radians(c.transition_angle_deg)
+    p[K.P_HC1] = c.stage1_hysteresis_Nm
+    p[K.P_HC2] = c.stage2_hysteresis_Nm if c.second_stage_hysteresis else c.stage1_hysteresis_Nm
+    p[K.P_CC1], p[K.P_CC2] = c.stage1_damping_Nm_s_per_rad, c.stage2_damping_Nm_s_per_rad
+    p[K.P_V0] = c.smoothing_velocity_rad_per_s
+    p[K.P_KS], p[K.P_CS] = d.shaft_stiffness_Nm_per_rad, d.shaft_damping_Nm_s_per_rad
+    p[K.P_TD3], p[K.P_CH3] = d.input_drag_torque_Nm, d.input_drag_coefficient_Nm_s_per_rad
+    p[K.P_TLOAD] = load
+    p[K.P_TMEAN] = float(np.mean(table))
+    wg = 2.0 * math.pi * d.governor_bandwidth_Hz
+    p[K.P_GKI] = i_tot * wg * wg
+    p[K.P_GKP] = 2.0 * i_tot * wg
+    p[K.P_GTAU] = 1.0 / (10.0 * wg) if wg > 0 else 1.0
+    p[K.P_TPER] = period
+    p[K.P_TSCALE] = float(torque_scale)
+    p[K.P_HMAX] = 2.0 * math.pi / w_fire / 20.0
+    p[K.P_STALL] = 0.9 * omega
+    p[K.P_VDRAG] = 1.0
+    if presc:
+        sel = cfg.impact.gear
+        x1 = float(prescribed_input["amplitude_m"])
+        f = float(prescribed_input["frequency_Hz"])
+        if not (x1 > 0 and f > 0):
+            raise ParameterError("prescribed_input needs amplitude_m > 0 and frequency_Hz > 0")
+        p[K.P_PRESC] = 1.0
+        p[K.P_PAMP] = x1 / gp[sel, K.G_R3]
+        p[K.P_POMG] = 2.0 * math.pi * f
+        p[K.P_HMAX] = 1.0 / f / 40.0
+        p[K.P_STALL] = math.inf
+    # absolute tolerances scaled to the backlash
+    rtol = d.rtol
+    b_min = float(np.min(gp[:, K.G_B]))
+    r_max = float(np.max(gp[:, K.G_R4]))
+    nq = 3 + G
+    atol = np.empty(2 * nq + 1)
+    atol[:nq] = rtol * b_min / r_max
+    atol[nq:] = rtol * b_min * w_fire / r_max
+    return DrivelineSystem(
+        p=p, gp=gp, pit=pit, table=table, gear_names=tuple(names), speed_rpm=n_rpm, omega_rad_s=omega,
+        firing_rad_s=w_fire, cycle_rad=cycle, restitution=np.array(rest), effective_mass_kg=np.array(me),
+        contact_time_s=np.array(tc), loose_mass_kg=np.array(m2), drag_force_N=np.array(r2),
+        selected=int(cfg.impact.gear), rtol=rtol, atol=atol, excitation=d.excitation,
+    )
+
+
+# --------------------------------------------------------------------------- #
+# results
+# --------------------------------------------------------------------------- #
+@dataclass(frozen=True, eq=False)
+class DrivelineResult:
+    """Result of a driveline run (SI units; angles are deviations from the mean rotation).
+
+    Attributes
+    ----------
+    speed_rpm : float
+        Engine speed [rpm].
+    t_s : ndarray, shape (n,)
+        Sample times of the histories [s] (absolute, from the start of the run).
+    dof_names : tuple of str
+        ``flywheel``, ``hub``, ``input_gear`` and the loose-gear names.
+    angle_rad, velocity_rad_s, acceleration_rad_s2 : ndarray, shape (n_dof, n)
+        Vibratory angle, speed and acceleration of every inertia.
+    mesh_displacement_m : ndarray, shape (n_gears, n)
+        x = r3 phi3 - r4 phi4 - x_er: > 0 drive-flank contact, < -b back flank.
+    mesh_force_N : ndarray, shape (n_gears, n)
+        Mesh force W [N].
+    contact_state : ndarray of int8, shape (n_gears, n)
+        +1 drive flank, 0 separated, -1 back flank.
+    backlash_m : ndarray, shape (n_gears,)
+        Backlash of each gear on the line of action [m].
+    events : tuple of ImpactEvents
+        Impacts per loose gear (``extra``: ``crank_angle_deg``, ``contact_impulse_N_s``,
+        ``contact_dissipation_J``, ``contact_duration_s``).
+    regime : str
+        Regime of the selected gear (``impact.gear``).
+    gear_regimes : tuple of str
+        Regime of every gear.
+    period_cycles : int or None
+        Period of the selected gear's impacts in firing cycles.
+    contact_fraction : dict
+        Fractions of time of the selected gear on the drive flank, separated, on the back flank.
+    groups : dict
+        ``gamma``, ``eta``, ``C_M``, ``C_s`` (and ``X1_m``, ``omega_rad_s``) of the selected gear.
+    energy : dict
+        Over the recorded window [J]: ``engine_work_J`` (net engine torque and governor),
+        ``dissipated_J``, ``mesh_switch_work_J``, ``stored_change_J``, ``balance_error_J``.
+    """
+
+    speed_rpm: float
+    t_s: np.ndarray
+    dof_names: tuple
+    angle_rad: np.ndarray
+    velocity_rad_s: np.ndarray
+    acceleration_rad_s2: np.ndarray
+    mesh_displacement_m: np.ndarray
+    mesh_force_N: np.ndarray
+    contact_state: np.ndarray
+    backlash_m: np.ndarray
+    events: tuple
+    regime: str
+    gear_regimes: tuple
+    period_cycles: int | None
+    contact_fraction: dict
+    gear_contact_fractions: tuple
+    groups: dict
+    energy: dict
+    t_start_s: float
+    duration_s: float
+    selected: int
+    gear_names: tuple
+    excitation: str
+    stats: dict = field(default_factory=dict)
+
+    @property
+    def all_events(self) -> ImpactEvents:
+        """Impacts of all gears merged on one time axis."""
+        ev = self.events[0]
+        for other in self.events[1:]:
+            ev = ev.merged(other)
+        return ev
+
+    @property
+    def impacts_per_s(self) -> float:
+        """Impacts per second, all gears [1/s]."""
+        return float(sum(len(e) for e in self.events) / self.duration_s)
+
+    @property
+    def rattle_power_W(self) -> float:
+        """Rattle power index P_R, all gears [W] (REFERENCE §1.4)."""
+        return float(sum(e.rattle_power_W for e in self.events))
+
+    @property
+    def gap_fraction(self) -> np.ndarray:
+        """Position in the backlash, -x/b: 0 at the drive flank, 1 at the back flank."""
+        return -self.mesh_displacement_m / self.backlash_m[:, None]
+
+    def to_dict(self, *, max_impacts: int = 2000) -> dict:
+        """The SPEC JSON of ``simulate --model driveline`` (impacts of all gears, time order)."""
+        rows = []
+        for g, ev in enumerate(self.events):
+            ca = ev.extra.get("crank_angle_deg", np.zeros(len(ev)))
+            cyc = ev.extra.get("cycle", np.zeros(len(ev), dtype=int))
+            for i in range(len(ev)):
+                rows.append({
+                    "t_s": float(ev.t_s[i]), "gear": self.gear_names[g], "cycle": int(cyc[i]),
+                    "crank_angle_deg": float(ca[i]), "flank": flank_name(int(ev.flank[i])),
+                    "speed_m_s": float(ev.speed_m_s[i]), "sticks": bool(ev.sticks[i]),
+                    "energy_J": float(ev.energy_J[i]),
+                })
+        rows.sort(key=lambda r: r["t_s"])
+        truncated = len(rows) > max_impacts
+        gears = []
+        for g, ev in enumerate(self.events):
+            gears.append({
+                "name": self.gear_names[g], "regime": self.gear_regimes[g], "impacts_per_s": ev.impacts_per_s,
+                "rattle_power_W": ev.rattle_power_W, "contact_fraction": self.gear_contact_fractions[g],
+            })
+        return {
+            "model": "driveline",
+            "speed_rpm": self.speed_rpm,
+            "excitation": self.excitation,
+            "duration_s": self.duration_s,
+            "transient_s": self.t_start_s,
+            "gear": self.gear_names[self.selected],
+            "regime": self.regime,
+            "period_cycles": self.period_cycles,
+            "impacts_per_s": self.impacts_per_s,
+            "contact_fraction": dict(self.contact_fraction),
+            "rattle_power_W": self.rattle_power_W,
+            "gamma": self.groups["gamma"], "eta": self.groups["eta"],
+            "C_M": self.groups["C_M"], "C_s": self.groups["C_s"],
+            "gears": gears,
+            "energy": dict(self.energy),
+            "n_impacts": len(rows),
+            "impacts_truncated": truncated,
+            "impacts": rows[:max_impacts],
+        }
+
+
+@dataclass(frozen=True)
+class LinearModes:
+    """Natural frequencies and mode shapes of the linearised driveline.
+
+    Attributes
+    ----------
+    frequencies_Hz : ndarray, shape (n_dof,)
+        Undamped natural frequencies [Hz], ascending (the first is the rigid-body mode, 0).
+    shapes : ndarray, shape (n_dof, n_dof)
+        Mode shapes as columns (angles, max |.| = 1).
+    dof_names : tuple of str
+    mass_matrix, stiffness_matrix : ndarray
+        M [kg m^2] and K [N m/rad] of the linearisation.
+    """
+
+    frequencies_Hz: np.ndarray
+    shapes: np.ndarray
+    dof_names: tuple
+    mass_matrix: np.ndarray
+    stiffness_matrix: np.ndarray
+    clutch_stage: int
+
+    def to_dict(self) -> dict:
+        return {
+            "clutch_stage": self.clutch_stage,
+            "dof_names": list(self.dof_names),
+            "frequencies_Hz": self.frequencies_Hz.tolist(),
+            "shapes": self.shapes.tolist(),
+        }
+
+
+def linear_modes(cfg, *, clutch_stage: int = 1, in_contact: bool = True) -> LinearModes:
+    """Natural frequencies and mode shapes of the driveline linearised about idle.
+
+    The clutch acts with its stage-1 (``clutch_stage=1``) or stage-2 stiffness, the
+    shaft with ``k_s`` and every mesh with its mean stiffness on the line of action
+    (``in_contact=True``) or not at all (loose gears separated; their modes are then 0).
+    Damping, drags and the governor are left out.
+    """
+    d, c = cfg.driveline, cfg.clutch
+    names = DOF_BASE + tuple(g.name for g in cfg.loose_gears)
+    n = len(names)
+    M = np.diag([d.flywheel_inertia_kg_m2, d.hub_inertia_kg_m2, d.input_gear_inertia_kg_m2]
+                + [g.inertia_kg_m2 for g in cfg.loose_gears])
+    Kmat = np.zeros((n, n))
+
+    def spring(i, j, k, ri=1.0, rj=1.0):
+        # potential 1/2 k (ri q_i - rj q_j)^2
+        Kmat[i, i] += k * ri * ri
+        Kmat[j, j] += k * rj * rj
+        Kmat[i, j] -= k * ri * rj
+        Kmat[j, i] -= k * ri * rj
+
+    if clutch_stage not in (1, 2):
+        raise ParameterError(f"clutch_stage={clutch_stage} must be 1 or 2")
+    spring(0, 1, c.stage1_stiffness_Nm_per_rad if clutch_stage == 1 else c.stage2_stiffness_Nm_per_rad)
+    spring(1, 2, d.shaft_stiffness_Nm_per_rad)
+    if in_contact:
+        for gi, g in enumerate(cfg.loose_gears):
+            geo = _gears.from_config(g)
+            spring(2, 3 + gi, g.mesh_stiffness_N_per_m, geo.base_radius_driver_m, geo.base_radius_loose_m)
+    from scipy.linalg import eigh
+
+    lam, vec = eigh(Kmat, M)
+    lam = np.clip(lam, 0.0, None)
+    f = np.sqrt(lam) / (2.0 * math.pi)
+    vec = vec / np.max(np.abs(vec), axis=0, keepdims=True)
+    return LinearModes(frequencies_Hz=f, shapes=vec, dof_names=names, mass_matrix=M, stiffness_matrix=Kmat,
+                       clutch_stage=clutch_stage)
+
+
+# --------------------------------------------------------------------------- #
+# running
+# --------------------------------------------------------------------------- #
+def _initial_state(sysm: DrivelineSystem):
+    """Static equilibrium under the mean load; modes and next mesh boundaries."""
+    from . import _driveline_kernels as K
+
+    p, gp, G = sysm.p, sysm.gp, sysm.n_gears
+    nq = 3 + G
+    n = 2 * nq + 3 + 2 * G
+    y = np.zeros(n)
+    modes = np.zeros(1 + 2 * G, dtype=np.int64)
+    bnext = np.zeros(G)
+    presc = p[K.P_PRESC] > 0.5
+    om = p[K.P_OMEGA]
+    t_c = p[K.P_TLOAD]  # torque through clutch and shaft
+    k1, k2, phi1 = p[K.P_KC1], p[K.P_KC2], p[K.P_PHI1]
+    if abs(t_c) <= k1 * phi1:
+        phc = t_c / k1
+    else:
+        phc = math.copysign(phi1 + (abs(t_c) - k1 * phi1) / k2, t_c)
+    if presc:
+        y[0] = y[1] = y[2] = 0.0
+    else:
+        y[0] = 0.0
+        y[1] = -phc
+        y[2] = y[1] - t_c / p[K.P_KS]
+        modes[0] = K.clutch_stage_of(phc, phi1)
+    ph3 = y[2]
+    for g in range(G):
+        r3, r4 = gp[g, K.G_R3], gp[g, K.G_R4]
+        td4 = gp[g, K.G_TD] * math.tanh(gp[g, K.G_OMEGA4] / p[K.P_VDRAG]) + gp[g, K.G_CH] * gp[g, K.G_OMEGA4]
+        w = td4 / r4
+        # mesh level at t = 0
+        pc = gp[g, K.G_Z3] * ph3 / (2.0 * math.pi)
+        nfl = math.floor(pc)
+        if gp[g, K.G_VARY] > 0.5 and pc - nfl < gp[g, K.G_FHI]:
+            modes[1 + G + g] = 1
+            bnext[g] = nfl + gp[g, K.G_FHI]
+        else:
+            modes[1 + G + g] = 0
+            bnext[g] = nfl + 1.0
+        k = gp[g, K.G_KHI] if modes[1 + G + g] == 1 else gp[g, K.G_KLO]
+        b = gp[g, K.G_B]
+        if w > 0:
+            x = w / k
+            modes[1 + g] = 1
+        elif b > 0:
+            x = -0.5 * b
+            modes[1 + g] = 0
+        else:
+            x = 0.0
+            modes[1 + g] = 1
+        ph4 = 0.0
+        for _ in range(3):  # x_er depends (weakly) on phi4
+            xer, _d = K.pitch_error(sysm.pit[g], int(gp[g, K.G_NPITCH]), gp[g, K.G_Z4], ph4)
+            ph4 = (r3 * ph3 - xer - x) / r4
+        y[3 + g] = ph4
+        if b <= 0:
+            modes[1 + g] = 1
+    y[2 * nq] = 0.0
+    _ = om
+    return y, modes, bnext
+
+
+_STATUS_TEXT = {
+    3: "the state became non-finite",
+    4: "the step size fell below the floating-point resolution (a stiffness is too high?)",
+    5: "the flywheel speed fluctuation exceeded 90 % of the mean speed (the engine would stall): "
+       "driveline.flywheel_inertia_kg_m2 is too small for the engine torque",
+    6: "the step budget was exhausted (a stiffness or damping is too high for the integrator?)",
+}
+
+
+def _energy_stored(sysm: DrivelineSystem, y: np.ndarray, modes: np.ndarray, t: float) -> float:
+    """Kinetic (relative to the nominal rotation) plus potential energy [J]."""
+    from . import _driveline_kernels as K
+
+    p, gp, G = sysm.p, sysm.gp, sysm.n_gears
+    nq = 3 + G
+    om = p[K.P_OMEGA]
+    e = 0.0
+    inert = [p[K.P_I1], p[K.P_I2], p[K.P_I3]] + [gp[g, K.G_I4] for g in range(G)]
+    oms = [om, om, om] + [gp[g, K.G_OMEGA4] for g in range(G)]
+    for i in range(nq):
+        w = y[nq + i]
+        e += inert[i] * (oms[i] * w + 0.5 * w * w)
+    # clutch spring potential (integral of K), continuous over the stages
+    phc = y[0] - y[1]
+    k1, k2, phi1 = p[K.P_KC1], p[K.P_KC2], p[K.P_PHI1]
+    a = abs(phc)
+    if a <= phi1:
+        e += 0.5 * k1 * a * a
+    else:
+        e += 0.5 * k1 * phi1 * phi1 + k1 * phi1 * (a - phi1) + 0.5 * k2 * (a - phi1) ** 2
+    e += 0.5 * p[K.P_KS] * (y[1] - y[2]) ** 2
+    for g in range(G):
+        r3, r4 = gp[g, K.G_R3], gp[g, K.G_R4]
+        xer, _d = K.pitch_error(sysm.pit[g], int(gp[g, K.G_NPITCH]), gp[g, K.G_Z4], gp[g, K.G_OMEGA4] * t + y[3 + g])
+        x = r3 * y[2] - r4 * y[3 + g] - xer
+        f = K.dead_zone(x, modes[1 + g], gp[g, K.G_B])
+        k = gp[g, K.G_KHI] if modes[1 + G + g] == 1 else gp[g, K.G_KLO]
+        e += 0.5 * k * f * f
+    return e
+
+
+def simulate_system(
+    sysm: DrivelineSystem,
+    *,
+    duration_s: float,
+    transient_s: float,
+    sample_rate_Hz: float,
+    impact_speed_min_m_s: float = 1e-4,
+    progress=None,
+    max_steps_per_s: float = 5e6,
+) -> DrivelineResult:
+    """Integrate a packed :class:`DrivelineSystem` and assemble the result.
+
+    Parameters
+    ----------
+    sysm : DrivelineSystem
+        From :func:`build_system`.
+    duration_s : float
+        Recorded time after the transient [s].
+    transient_s : float
+        Simulated and discarded first [s].
+    sample_rate_Hz : float
+        Rate of the returned histories [Hz].
+    impact_speed_min_m_s : float
+        Contact entries slower than this are not impacts [m/s].
+    progress : callable, optional
+        Called as ``progress(simulated_s, total_s)`` after every chunk.
+    max_steps_per_s : float
+        Step budget per simulated second (a run needing more raises SolverError).
+
+    Raises
+    ------
+    SolverError
+        If the run diverges (non-finite state, stalling engine, step-size underflow).
+    """
+    from . import _driveline_kernels as K
+
+    for k, v in (("duration_s", duration_s), ("sample_rate_Hz", sample_rate_Hz)):
+        if not (math.isfinite(v) and v > 0):
+            raise ParameterError(f"{k}={v} must be > 0")
+    if not (math.isfinite(transient_s) and transient_s >= 0):
+        raise ParameterError(f"transient_s={transient_s} must be >= 0")
+    p, gp, G = sysm.p, sysm.gp, sysm.n_gears
+    nq = 3 + G
+    y, modes, bnext = _initial_state(sysm)
+    t_end = transient_s + duration_s
+    n_samp = int(math.floor(duration_s * sample_rate_Hz + 1e-9))
+    H_q = np.zeros((nq, n_samp))
+    H_v = np.zeros((nq, n_samp))
+    H_a = np.zeros((nq, n_samp))
+    H_x = np.zeros((G, n_samp))
+    H_w = np.zeros((G, n_samp))
+    H_c = np.zeros((G, n_samp), dtype=np.int8)
+    cap = 1 << 15
+    bufs = [np.zeros(cap), np.zeros(cap, np.int64), np.zeros(cap, np.int64), np.zeros(cap), np.zeros(cap),
+            np.zeros(cap), np.zeros(cap)]
+    ev_parts = [[] for _ in range(7)]
+    acc = np.zeros(3)
+    t, h, k_next = 0.0, 1e-5, 0
+    n_steps = n_rej = 0
+    chunk = max(0.05, min(0.5, t_end / 20.0))
+    y_rec0 = None
+    acc_rec0 = None
+    e_rec0 = None
+    t_marks = [transient_s] if transient_s > 0 else []
+    t_marks += list(np.arange(chunk, t_end, chunk)) + [t_end]
+    t_marks = sorted(set(m for m in t_marks if m > 0))
+    if transient_s == 0:
+        y_rec0, acc_rec0, e_rec0 = y.copy(), acc.copy(), _energy_stored(sysm, y, modes, 0.0)
+    for mark in t_marks:
+        while t < mark:
+            budget = int(max_steps_per_s * (mark - t)) + 1000
+            st, t, h, k_next, ne, ns, nr = K.integrate(
+                t, mark, y, modes, bnext, h, p, gp, sysm.table, sysm.pit, sysm.atol, sysm.rtol,
+                sample_rate_Hz, transient_s, k_next, n_samp, H_q, H_v, H_a, H_x, H_w, H_c,
+                *bufs, acc, budget,
+            )
+            n_steps += ns
+            n_rej += nr
+            for part, b in zip(ev_parts, bufs):
+                part.append(b[:ne].copy())
+            if st in _STATUS_TEXT:
+                raise SolverError(f"driveline run diverged at t={t:.6g} s: {_STATUS_TEXT[st]}")
+        if y_rec0 is None and abs(t - transient_s) < 1e-12:
+            y_rec0, acc_rec0, e_rec0 = y.copy(), acc.copy(), _energy_stored(sysm, y, modes, t)
+        if progress is not None:
+            progress(t, t_end)
+    ev = [np.concatenate(part) for part in ev_parts]
+    E_t, E_kind, E_gear, E_v, E_crank, E_imp, E_dis = ev
+    for arr, name in ((H_q, "angle"), (H_v, "velocity"), (H_a, "acceleration"), (H_w, "mesh force")):
+        if not np.all(np.isfinite(arr)):
+            raise SolverError(f"driveline run diverged: non-finite {name} history")
+    t_s = transient_s + np.arange(n_samp) / sample_rate_Hz
+    # ---- events per gear
+    events, regimes, periods, fracs = [], [], [], []
+    w_fire = sysm.firing_rad_s
+    om = sysm.omega_rad_s
+    crank_fire = 2.0 * math.pi * om / w_fire  # crank angle of one firing period [rad]
+    crank0 = p[K.P_THETA0] + om * transient_s + y_rec0[0]
+    c_first = int(math.ceil(crank0 / crank_fire - 1e-9))
+    n_cyc = int(math.floor((p[K.P_THETA0] + om * t_end + y[0]) / crank_fire + 1e-9)) - c_first
+    for g in range(G):
+        sel = E_gear == g
+        tg, kg, vg, cg_, ig, dg = E_t[sel], E_kind[sel], E_v[sel], E_crank[sel], E_imp[sel], E_dis[sel]
+        entry = (kg == K.EV_DRIVE_IN) | (kg == K.EV_BACK_IN)
+        idx = np.nonzero(entry & (tg >= transient_s) & (vg >= impact_speed_min_m_s))[0]
+        n_i = idx.size
+        dur = np.empty(n_i)
+        cimp = np.empty(n_i)
+        cdis = np.empty(n_i)
+        for j, i in enumerate(idx):
+            # the episode ends at the next event of this gear (an exit), else at the end
+            if i + 1 < tg.size:
+                dur[j] = tg[i + 1] - tg[i]
+                cimp[j] = ig[i + 1] - ig[i]
+                cdis[j] = dg[i + 1] - dg[i]
+            else:
+                dur[j] = t_end - tg[i]
+                cimp[j] = y[2 * nq + 3 + 2 * g] - ig[i]
+                cdis[j] = y[2 * nq + 4 + 2 * g] - dg[i]
+        e_r = sysm.restitution[g]
+        m_e = sysm.effective_mass_kg[g]
+        v = vg[idx]
+        flank = np.where(kg[idx] == K.EV_DRIVE_IN, FLANK_DRIVE, FLANK_BACK).astype(np.int8)
+        t_c = sysm.contact_time_s[g]
+        sticks = dur > 3.0 * t_c if math.isfinite(t_c) else np.ones(n_i, bool)
+        crank = cg_[idx]
+        cycle_len = sysm.cycle_rad
+        extra = {
+            "crank_angle_deg": np.degrees(np.mod(crank, cycle_len)),
+            "cycle": np.floor(crank / cycle_len).astype(int),
+            "firing_cycle": np.floor(crank / crank_fire).astype(int),
+            "firing_phase_rad": np.mod(crank, crank_fire) * (w_fire / om),
+            "contact_impulse_N_s": cimp, "contact_dissipation_J": cdis, "contact_duration_s": dur,
+            "gear": g,
+        }
+        kmean = float((1 - gp[g, K.G_FHI]) * gp[g, K.G_KLO] + gp[g, K.G_FHI] * gp[g, K.G_KHI])
+        events.append(ImpactEvents(
+            t_s=tg[idx], flank=flank, speed_m_s=v, impulse_N_s=m_e * (1.0 + e_r) * v,
+            energy_J=0.5 * m_e * (1.0 - e_r**2) * v**2, sticks=sticks, t_start_s=transient_s,
+            duration_s=duration_s, effective_mass_kg=m_e, contact_stiffness_N_per_m=kmean, extra=extra,
+        ))
+        # regime
+        if n_i == 0:
+            regimes.append("no_impact")
+            periods.append(None)
+        else:
+            fc = extra["firing_cycle"]
+            inwin = (fc >= c_first) & (fc < c_first + n_cyc)
+            per = detect_period(
+                fc[inwin], extra["firing_phase_rad"][inwin], flank[inwin], v[inwin], n_cyc,
+                first_cycle=c_first, max_period=_MAX_PERIOD, phase_tol=_PHASE_TOL_RAD,
+                speed_rtol=_SPEED_RTOL, speed_floor=_SPEED_FLOOR,
+            ) if n_cyc >= 2 else None
+            strong = v >= _SPEED_FLOOR * v.max()
+            regimes.append(classify_regime(flank[strong], per))
+            periods.append(per)
+        cs = H_c[g]
+        nn = max(cs.size, 1)
+        fracs.append({
+            "drive": float(np.count_nonzero(cs == 1) / nn),
+            "separated": float(np.count_nonzero(cs == 0) / nn),
+            "back": float(np.count_nonzero(cs == -1) / nn),
+        })
+    sel = sysm.selected
+    # ---- groups of the selected gear from the input-gear motion
+    groups = _groups(sysm, sel, H_a[2], sample_rate_Hz)
+    # ---- energy over the recorded window
+    e_end = _energy_stored(sysm, y, modes, t)
+    w_in = float(y[2 * nq + 1] - y_rec0[2 * nq + 1])
+    diss = float(y[2 * nq + 2] - y_rec0[2 * nq + 2])
+    w_sw = float(acc[0] - acc_rec0[0])
+    stored = float(e_end - e_rec0)
+    energy = {
+        "engine_work_J": w_in, "dissipated_J": diss, "mesh_switch_work_J": w_sw, "stored_change_J": stored,
+        "balance_error_J": w_in + w_sw - diss - stored,
+    }
+    stats = {"steps": n_steps, "rejected": n_rej, "clutch_stage_changes": int(acc[1]),
+             "mesh_switches": int(acc[2]), "contact_events": int(E_t.size)}
+    return DrivelineResult(
+        speed_rpm=sysm.speed_rpm, t_s=t_s, dof_names=DOF_BASE + sysm.gear_names, angle_rad=H_q,
+        velocity_rad_s=H_v, acceleration_rad_s2=H_a, mesh_displacement_m=H_x, mesh_force_N=H_w,
+        contact_state=H_c, backlash_m=gp[:, K.G_B].copy(), events=tuple(events), regime=regimes[sel],
+        gear_regimes=tuple(regimes), period_cycles=periods[sel], contact_fraction=fracs[sel],
+        gear_contact_fractions=tuple(fracs), groups=groups, energy=energy, t_start_s=transient_s,
+        duration_s=duration_s, selected=sel, gear_names=sysm.gear_names, excitation=sysm.excitation,
+        stats=stats,
+    )
+
+
+def _groups(sysm: DrivelineSystem, g: int, acc3: np.ndarray, fs: float) -> dict:
+    """Gamma_eff, eta, C_M, C_s of gear ``g`` from the input gear's acceleration history.
+
+    ``a1 = r3 phi3''`` low-passed at 6 times the firing frequency (FFT, bins above
+    zeroed) so that the reaction of the impacts themselves is left out;
+    ``Gamma = m2 max(-a1) / R2``, ``X1 = Gamma R2 / (m2 omega^2)``, ``eta = b / X1``.
+    """
+    from . import _driveline_kernels as K
+
+    r3 = sysm.gp[g, K.G_R3]
+    a1 = r3 * np.asarray(acc3, float)
+    w = sysm.firing_rad_s
+    if a1.size >= 8:
+        spec = np.fft.rfft(a1 - a1.mean())
+        f = np.fft.rfftfreq(a1.size, 1.0 / fs)
+        spec[f > 6.0 * w / (2.0 * math.pi)] = 0.0
+        a1f = np.fft.irfft(spec, a1.size)
+        amax = float(np.max(-a1f))
+    else:
+        amax = 0.0
+    m2 = float(sysm.loose_mass_kg[g])
+    r2 = float(sysm.drag_force_N[g])
+    b = float(sysm.gp[g, K.G_B])
+    if r2 > 0 and amax > 0:
+        gamma = m2 * amax / r2
+        x1 = gamma * r2 / (m2 * w * w)
+        eta = b / x1
+        cm, cs = _cm_cs(gamma, eta)
+    else:
+        gamma, x1, eta, cm, cs = (math.inf if amax > 0 else 0.0), amax / (w * w), math.inf, 0.0, math.inf
+        if amax > 0:
+            eta = b / x1
+            cs = eta
+    return {"gamma": gamma, "eta": eta, "C_M": cm, "C_s": cs, "X1_m": x1, "omega_rad_s": w,
+            "max_decel_m_s2": amax, "m2_kg": m2, "R2_N": r2}
+
+
+def _cm_cs(gamma: float, eta: float):
+    try:
+        from .impact import cm_cs_from  # engineer I's converter
+    except ImportError:
+        cm_cs_from = None
+    if cm_cs_from is not None:
+        try:
+            cm, cs = cm_cs_from(gamma, eta, convention="B-i")
+            return float(cm), float(cs)
+        except Exception:  # pragma: no cover - fall back to the project convention
+            pass
+    # project convention B-(i): C_M = 1/(Gamma eta), C_s = eta (REFERENCE §1.4)
+    return 1.0 / (gamma * eta), eta
+
+
+def simulate(
+    cfg,
+    *,
+    duration_s: float | None = None,
+    speed_rpm: float | None = None,
+    progress=None,
+    transient_s: float | None = None,
+    sample_rate_Hz: float | None = None,
+    torque_table=None,
+    torque_scale: float = 1.0,
+    prescribed_input: dict | None = None,
+) -> DrivelineResult:
+    """Simulate the driveline of a configuration.
+
+    Parameters
+    ----------
+    cfg : Config
+        Configuration (``engine``, ``driveline``, ``clutch``, ``loose_gears``, ``impact.gear``).
+    duration_s : float, optional
+        Recorded time after the transient [s]; default ``driveline.duration_s``.
+    speed_rpm : float, optional
+        Engine speed [rpm]; default ``engine.speed_rpm``.
+    progress : callable, optional
+        ``progress(simulated_s, total_s)`` after every chunk of the run.
+    transient_s : float, optional
+        Discarded start [s]; default ``driveline.transient_s``.
+    sample_rate_Hz : float, optional
+        History rate [Hz]; default ``driveline.sample_rate_Hz``.
+    torque_table, torque_scale, prescribed_input
+        See :func:`build_system`.
+
+    Returns
+    -------
+    DrivelineResult
+
+    Raises
+    ------
+    ParameterError
+        Invalid parameters, naming the key.
+    SolverError
+        A diverging run.
+    """
+    d = cfg.driveline
+    sysm = build_system(cfg, speed_rpm=speed_rpm, torque_table=torque_table, torque_scale=torque_scale,
+                        prescribed_input=prescribed_input)
+    dur = d.duration_s if duration_s is None else float(duration_s)
+    if not (math.isfinite(dur) and dur > 0):
+        raise ParameterError(f"--duration={dur} must be > 0")
+    return simulate_system(
+        sysm, duration_s=dur, transient_s=d.transient_s if transient_s is None else float(transient_s),
+        sample_rate_Hz=d.sample_rate_Hz if sample_rate_Hz is None else float(sample_rate_Hz),
+        impact_speed_min_m_s=d.impact_speed_min_m_s, progress=progress,
+    )

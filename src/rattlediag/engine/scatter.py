@@ -159,16 +159,32 @@ def _cylinder_cycles_torque(psi, geom: Geometry, ecfg, n1, n2, pmax):
     psi4 = np.where(psi < pi, psi + 2 * pi, psi) if ecfg.strokes == 2 else psi
     V = geom.volume(psi4)
     dV = geom.volume_d1(psi4)
-    comp = (psi4 >= pi) & (psi4 < 2 * pi)
-    expa = (psi4 >= 2 * pi) & (psi4 < 3 * pi)
     low = np.where(psi4 < pi, pa, pr)
     out = np.empty((n1.size, psi.size))
     out[:] = (low - pcc) * dV
+    # psi is sorted, so compression and expansion are contiguous index ranges (slices, no fancy indexing)
+    comp = _span((psi4 >= pi) & (psi4 < 2 * pi))
+    expa = _span((psi4 >= 2 * pi) & (psi4 < 3 * pi))
     lc = np.log(geom.max_volume_m3 / V[comp])
-    out[:, comp] = (pa * np.exp(n1[:, None] * lc) - pcc) * dV[comp]
+    out[:, comp] = pa * np.exp(np.multiply.outer(n1, lc))
+    out[:, comp] -= pcc
+    out[:, comp] *= dV[comp]
     le = np.minimum(np.log(ecfg.pre_expansion_ratio * geom.clearance_volume_m3 / V[expa]), 0.0)
-    out[:, expa] = (pmax[:, None] * np.exp(n2[:, None] * le) - pcc) * dV[expa]
+    out[:, expa] = np.exp(np.multiply.outer(n2, le))
+    out[:, expa] *= pmax[:, None]
+    out[:, expa] -= pcc
+    out[:, expa] *= dV[expa]
     return out
+
+
+def _span(mask):
+    """The slice covering a contiguous boolean mask."""
+    idx = np.flatnonzero(mask)
+    if idx.size == 0:
+        return slice(0, 0)
+    if idx[-1] - idx[0] + 1 != idx.size:  # pragma: no cover - psi is sorted by construction
+        return idx
+    return slice(int(idx[0]), int(idx[-1]) + 1)
 
 
 def random_cycles_torque(ecfg, n_cycles: int | None = None, *, speed_rpm: float | None = None,
@@ -226,7 +242,13 @@ def random_cycles_torque(ecfg, n_cycles: int | None = None, *, speed_rpm: float 
         delta = m_c * h - phis[c]
         psi = np.arange(n) * h + delta
         tc = _cylinder_cycles_torque(psi, geom, ecfg, d.n_compression[:, c], d.n_expansion[:, c], d.p_max_Pa[:, c])
-        total += np.roll(tc.reshape(-1), m_c)
+        flat = tc.reshape(-1)
+        m = m_c % flat.size  # periodic shift by m samples (np.roll without the copy)
+        if m:
+            total[m:] += flat[:-m]
+            total[:m] += flat[-m:]
+        else:
+            total += flat
         if ecfg.include_inertia:
             inert += cylinder_inertia_torque(theta - phis[c], geom, ecfg.reciprocating_mass_kg, omega)
     total += np.tile(inert, n_cyc)

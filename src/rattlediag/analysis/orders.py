@@ -1,0 +1,329 @@
+"""Order analysis: angular resampling, order spectrum, rpm-order map, Vold-Kalman order extraction.
+
+Orders are multiples of the crankshaft speed: ``f = order * rpm / 60``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ParameterError
+from ..units import P_REF
+
+__all__ = [
+    "OrderSpectrum",
+    "order_spectrum",
+    "angular_resample",
+    "vold_kalman",
+    "VoldKalmanResult",
+    "order_levels_vs_rpm",
+    "strongest_orders",
+]
+
+
+def angular_resample(x: np.ndarray, fs: float, theta: np.ndarray, *, samples_per_rev: int) -> tuple[np.ndarray, np.ndarray]:
+    """Resample a signal at uniform crank-angle steps (computed order tracking).
+
+    Parameters
+    ----------
+    x : ndarray, shape (n,)
+        Signal sampled at ``fs``.
+    fs : float
+        Sample rate [Hz].
+    theta : ndarray, shape (n,)
+        Crank angle at each sample [rad], increasing.
+    samples_per_rev : int
+        Angular samples per revolution.
+
+    Returns
+    -------
+    x_theta : ndarray
+        Signal on the uniform angle grid (linear interpolation).
+    theta_grid : ndarray
+        The grid [rad].
+    """
+    if np.any(np.diff(theta) <= 0):
+        raise ParameterError("crank angle must increase (engine speed > 0)")
+    dth = 2 * math.pi / samples_per_rev
+    grid = np.arange(theta[0], theta[-1], dth)
+    return np.interp(grid, theta, x), grid
+
+
+@dataclass(frozen=True, eq=False)
+class OrderSpectrum:
+    """Order spectrum and rpm-order map.
+
+    Attributes
+    ----------
+    orders : ndarray, shape (n_orders,)
+        Order axis (resolution ``1 / revs_per_segment``).
+    amplitude : ndarray, shape (n_orders,)
+        Amplitude [unit] (a sine of amplitude A at an order shows A at that order),
+        power-averaged over the segments.
+    map_rpm : ndarray, shape (n_segments,)
+        Mean speed of each segment [rpm].
+    map_amplitude : ndarray, shape (n_segments, n_orders)
+        Amplitude per segment (the rpm-order map).
+    map_times_s : ndarray, shape (n_segments,)
+        Segment centres [s].
+    """
+
+    orders: np.ndarray
+    amplitude: np.ndarray
+    map_rpm: np.ndarray
+    map_amplitude: np.ndarray
+    map_times_s: np.ndarray
+
+    def level_db(self, amplitude=None) -> np.ndarray:
+        """RMS level ``20 log10(A / sqrt(2) / 20 µPa)`` [dB re 20 µPa] (for pressure in Pa)."""
+        a = self.amplitude if amplitude is None else amplitude
+        return 20 * np.log10(np.maximum(a, 1e-15) / math.sqrt(2) / P_REF)
+
+
+def order_spectrum(
+    x: np.ndarray,
+    fs: float,
+    theta: np.ndarray,
+    rpm: np.ndarray,
+    *,
+    revs_per_segment: int = 16,
+    max_order: float = 24.0,
+    samples_per_rev: int | None = None,
+) -> OrderSpectrum:
+    """Order spectrum and rpm-order map by angular resampling, segment by segment.
+
+    Parameters
+    ----------
+    x : ndarray, shape (n,)
+        Signal (ideally low-pass filtered below ``fs/2``).
+    fs : float
+        Sample rate [Hz].
+    theta : ndarray, shape (n,)
+        Crank angle per sample [rad], increasing.
+    rpm : ndarray, shape (n,)
+        Speed per sample [rpm] (for the map's rpm axis).
+    revs_per_segment : int
+        Revolutions per FFT segment (order resolution 1/revs_per_segment); segments overlap by half.
+    max_order : float
+        Highest order kept.
+    samples_per_rev : int, optional
+        Angular sampling; default: a power of two with at least ``fs * 60 / min(rpm)``
+        samples per revolution (no loss of bandwidth at the lowest speed), at most 4096.
+
+    Returns
+    -------
+    OrderSpectrum
+        Hann window, amplitude-corrected.  Orders above ``fs/2`` at a segment's speed are set to 0.
+    """
+    theta = np.asarray(theta, dtype=float)
+    rmin = float(np.min(rpm))
+    if samples_per_rev is None:
+        need = max(2 * max_order, fs * 60.0 / max(rmin, 1e-6))
+        samples_per_rev = int(min(4096, 1 << int(math.ceil(math.log2(need)))))
+    nseg = revs_per_segment * samples_per_rev
+    dth = 2 * math.pi / samples_per_rev
+    total = theta[-1] - theta[0]
+    if total < 2 * math.pi * revs_per_segment:
+        revs_per_segment = max(1, int(total / (2 * math.pi)))
+        nseg = revs_per_segment * samples_per_rev
+        if revs_per_segment < 1:
+            raise ParameterError("signal shorter than one engine revolution: no order spectrum")
+    w = np.hanning(nseg + 2)[1:-1]
+    orders = np.fft.rfftfreq(nseg, 1.0 / samples_per_rev)
+    keep = orders <= max_order
+    orders = orders[keep]
+    step = nseg // 2 * dth
+    starts = np.arange(theta[0], theta[-1] - nseg * dth, step)
+    if starts.size == 0:
+        starts = np.array([theta[0]])
+    maps = np.zeros((starts.size, orders.size))
+    mrpm = np.zeros(starts.size)
+    mt = np.zeros(starts.size)
+    tt = np.arange(theta.size) / fs
+    for i, th0 in enumerate(starts):
+        g = th0 + np.arange(nseg) * dth
+        i0 = max(int(np.searchsorted(theta, g[0])) - 2, 0)
+        i1 = min(int(np.searchsorted(theta, g[-1])) + 2, theta.size)
+        seg = np.interp(g, theta[i0:i1], x[i0:i1])
+        spec = np.abs(np.fft.rfft(seg * w))[keep] * (2.0 / np.sum(w))
+        r = float(np.mean(rpm[i0:i1]))
+        spec[orders * r / 60.0 > 0.5 * fs] = 0.0
+        maps[i] = spec
+        mrpm[i] = r
+        mt[i] = float(np.mean(tt[i0:i1]))
+    amp = np.sqrt(np.mean(maps**2, axis=0))
+    return OrderSpectrum(orders=orders, amplitude=amp, map_rpm=mrpm, map_amplitude=maps, map_times_s=mt)
+
+
+def strongest_orders(spec: OrderSpectrum, *, step: float = 0.5, n: int = 8, max_order: float = 16.0) -> list[dict]:
+    """The ``n`` strongest orders on the grid ``step, 2 step, ...`` (peak within +-1 bin).
+
+    Returns a list of ``{order, level_dB}`` (level re 20 µPa for a pressure signal), strongest first.
+    """
+    res = spec.orders[1] - spec.orders[0]
+    out = []
+    for o in np.arange(step, max_order + 1e-9, step):
+        k = int(round(o / res))
+        if k + 1 >= spec.orders.size:
+            break
+        a = float(np.max(spec.amplitude[max(k - 1, 0) : k + 2]))
+        out.append({"order": float(o), "level_dB": float(spec.level_db(np.array([a]))[0])})
+    out.sort(key=lambda d: -d["level_dB"])
+    return out[:n]
+
+
+# --------------------------------------------------------------------------- #
+# Vold-Kalman
+# --------------------------------------------------------------------------- #
+@dataclass(frozen=True, eq=False)
+class VoldKalmanResult:
+    """One extracted order.
+
+    Attributes
+    ----------
+    order : float
+        Engine order.
+    envelope : ndarray of complex, shape (n,)
+        Complex envelope ``a(t)``; the order's waveform is ``2 Re(a e^{i order theta})``.
+    bandwidth_hz : ndarray, shape (n,) or float
+        Full -3 dB bandwidth used [Hz].
+    """
+
+    order: float
+    envelope: np.ndarray
+    bandwidth_hz: np.ndarray | float
+
+    @property
+    def amplitude(self) -> np.ndarray:
+        """Amplitude of the order [unit] (peak)."""
+        return 2.0 * np.abs(self.envelope)
+
+    def waveform(self, theta: np.ndarray) -> np.ndarray:
+        """The extracted order as a time signal [unit]."""
+        return 2.0 * np.real(self.envelope * np.exp(1j * self.order * theta))
+
+
+def _vk_weight(bw_hz: np.ndarray, fs: float) -> np.ndarray:
+    # envelope filter H = 1/(1 + w (2 - 2 cos om)^2); half power at om_c = 2 pi (B/2)/fs
+    om = 2 * math.pi * 0.5 * np.asarray(bw_hz, dtype=float) / fs
+    s = 2.0 - 2.0 * np.cos(np.minimum(om, math.pi))
+    return (math.sqrt(2.0) - 1.0) / (s * s)
+
+
+def _vk_solve(rhs: np.ndarray, wgt: np.ndarray) -> np.ndarray:
+    from scipy.linalg import solveh_banded
+
+    n = rhs.size
+    ab = np.zeros((3, n))  # upper form: ab[2] diagonal, ab[1] first super, ab[0] second super
+    ab[2] = 1.0
+    m = np.arange(n - 2)
+    wm = wgt[: n - 2]
+    np.add.at(ab[2], m, wm)
+    np.add.at(ab[2], m + 1, 4 * wm)
+    np.add.at(ab[2], m + 2, wm)
+    np.add.at(ab[1], m + 1, -2 * wm)
+    np.add.at(ab[1], m + 2, -2 * wm)
+    np.add.at(ab[0], m + 2, wm)
+    re = solveh_banded(ab, rhs.real, check_finite=False)
+    im = solveh_banded(ab, rhs.imag, check_finite=False)
+    return re + 1j * im
+
+
+def vold_kalman(
+    x: np.ndarray,
+    fs: float,
+    theta: np.ndarray,
+    order: float,
+    *,
+    bandwidth_hz: float | None = None,
+    bandwidth_orders: float | None = None,
+    rpm: np.ndarray | None = None,
+    segment_s: float = 120.0,
+) -> VoldKalmanResult:
+    """Second-order Vold-Kalman extraction of one order.
+
+    Minimises ``sum |y - a e^{i k theta}|^2 + sum w_n |Delta^2 a|_n^2`` over the complex envelope a
+    (data equation plus a second-difference structural equation), solved as a banded
+    linear system.  The weight follows from the bandwidth: the envelope low-pass is
+    ``H(om) = 1 / (1 + w (2 - 2 cos om)^2)`` with half power at ``om = 2 pi (B/2) / fs``.
+
+    Parameters
+    ----------
+    x : ndarray, shape (n,)
+        Signal [unit].
+    fs : float
+        Sample rate [Hz].
+    theta : ndarray, shape (n,)
+        Crank angle [rad].
+    order : float
+        Order to extract.
+    bandwidth_hz : float, optional
+        Full -3 dB bandwidth [Hz] (constant).
+    bandwidth_orders : float, optional
+        Bandwidth in orders (``B = bandwidth_orders * rpm / 60``, varies with speed); needs ``rpm``.
+    rpm : ndarray, shape (n,), optional
+        Speed per sample [rpm].
+    segment_s : float
+        Long signals are solved in overlapping segments of this length [s].
+
+    Returns
+    -------
+    VoldKalmanResult
+
+    References
+    ----------
+    H. Vold, J. Leuridan, "High resolution order tracking at extreme slew rates, using Kalman
+    tracking filters", SAE 931288, 1993.
+    """
+    if (bandwidth_hz is None) == (bandwidth_orders is None):
+        raise ParameterError("give exactly one of bandwidth_hz or bandwidth_orders")
+    if bandwidth_orders is not None:
+        if rpm is None:
+            raise ParameterError("bandwidth_orders needs the rpm per sample")
+        if not bandwidth_orders > 0:
+            raise ParameterError(f"bandwidth_orders={bandwidth_orders} must be > 0")
+        bw = bandwidth_orders * np.asarray(rpm, dtype=float) / 60.0
+    else:
+        if not bandwidth_hz > 0:
+            raise ParameterError(f"bandwidth_hz={bandwidth_hz} must be > 0 [Hz]")
+        bw = np.full(x.size, float(bandwidth_hz))
+    wgt = _vk_weight(bw, fs)
+    rhs = np.asarray(x, dtype=float) * np.exp(-1j * order * np.asarray(theta, dtype=float))
+    n = x.size
+    seg = int(segment_s * fs)
+    if n <= seg:
+        env = _vk_solve(rhs, wgt)
+    else:
+        pad = int(min(seg // 4, 20.0 * fs / max(float(np.min(bw)), 1e-3)))
+        env = np.empty(n, dtype=complex)
+        for a in range(0, n, seg):
+            lo, hi = max(0, a - pad), min(n, a + seg + pad)
+            part = _vk_solve(rhs[lo:hi], wgt[lo:hi])
+            env[a : min(n, a + seg)] = part[a - lo : a - lo + min(seg, n - a)]
+    return VoldKalmanResult(order=float(order), envelope=env, bandwidth_hz=bw if bw.size > 1 else float(bw[0]))
+
+
+def order_levels_vs_rpm(amplitude: np.ndarray, rpm: np.ndarray, *, bin_rpm: float = 50.0) -> tuple[np.ndarray, np.ndarray]:
+    """RMS level of an order track [dB re 20 µPa] in speed bins.
+
+    Parameters
+    ----------
+    amplitude : ndarray, shape (n,)
+        Order amplitude per sample [Pa].
+    rpm : ndarray, shape (n,)
+        Speed per sample [rpm].
+    bin_rpm : float
+        Bin width [rpm].
+
+    Returns
+    -------
+    rpm_centres : ndarray
+    level_db : ndarray
+    """
+    b = np.floor(np.asarray(rpm) / bin_rpm).astype(int)
+    ub, inv = np.unique(b, return_inverse=True)
+    ms = np.bincount(inv, weights=np.asarray(amplitude) ** 2 / 2.0) / np.bincount(inv)
+    return (ub + 0.5) * bin_rpm, 10 * np.log10(np.maximum(ms, 1e-30) / P_REF**2)

@@ -1,0 +1,262 @@
+"""Test and training signals with known truth (engine orders, speed, rattle impacts).
+
+The generator is independent of :mod:`rattlediag.synthesis` (it is the
+detector's own ground truth): engine orders on a known speed profile, combustion
+noise bursts at every firing, optional knock (short ringing bursts at random
+firings), broadband background noise and, for rattle, impact pulses at
+firing-locked crank-angle phases sent through a few damped housing modes.
+
+Split used for tuning and testing the rattle classifier (see
+:mod:`rattlediag.analysis.rattle`): :func:`random_case` with seeds 0..199 is the
+training set, seeds 10000..10199 the test set; tuning never saw the test seeds.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["EngineSignal", "engine_signal", "random_case", "firing_times"]
+
+
+@dataclass(frozen=True, eq=False)
+class EngineSignal:
+    """A generated signal and its truth.
+
+    Attributes
+    ----------
+    p : ndarray, shape (n,)
+        Sound pressure [Pa].
+    fs : float
+        Sample rate [Hz].
+    rpm : ndarray, shape (n,)
+        True engine speed per sample [rpm].
+    theta : ndarray, shape (n,)
+        True crank angle [rad] (0 at t = 0, gas-exchange TDC of cylinder 1).
+    orders : dict
+        Order -> amplitude [Pa] of the engine harmonics.
+    impact_times_s : ndarray
+        Times of the rattle impacts [s] (empty without rattle).
+    rattle : bool
+        Whether rattle impacts were added.
+    params : dict
+        The generator parameters.
+    """
+
+    p: np.ndarray
+    fs: float
+    rpm: np.ndarray
+    theta: np.ndarray
+    orders: dict
+    impact_times_s: np.ndarray
+    rattle: bool
+    params: dict = field(default_factory=dict)
+
+
+def _modes_filter(impulses: np.ndarray, fs: float, modes, rng) -> np.ndarray:
+    from scipy.signal import lfilter
+
+    out = np.zeros_like(impulses)
+    for f, zeta, a in modes:
+        if f >= 0.45 * fs:
+            continue
+        w = 2 * math.pi * f / fs
+        r = math.exp(-zeta * w)
+        wd = w * math.sqrt(1 - zeta * zeta)
+        out += a * lfilter([0.0, r * math.sin(wd)], [1.0, -2 * r * math.cos(wd), r * r], impulses)
+    return out
+
+
+def firing_times(theta: np.ndarray, fs: float, fo: float, phase_rad: float) -> np.ndarray:
+    """Times [s] at which ``fo * theta`` crosses ``phase_rad + 2 pi k`` (firing-locked instants)."""
+    u = (fo * theta - phase_rad) / (2 * math.pi)
+    k = np.floor(u)
+    idx = np.flatnonzero(np.diff(k) > 0)
+    # linear interpolation of the crossing between samples idx and idx+1
+    frac = (k[idx + 1] - u[idx]) / (u[idx + 1] - u[idx])
+    return (idx + frac) / fs
+
+
+def engine_signal(
+    *,
+    fs: float = 16000.0,
+    duration_s: float = 5.0,
+    rpm: float | tuple[float, float] = 800.0,
+    cylinders: int = 4,
+    strokes: int = 4,
+    order_amplitudes_Pa: dict | None = None,
+    misfire: float = 0.0,
+    combustion_Pa: float = 0.05,
+    knock_Pa: float = 0.0,
+    knock_probability: float = 0.3,
+    noise_Pa: float = 0.01,
+    rattle_Pa: float = 0.0,
+    rattle_sides: int = 1,
+    rattle_jitter_deg: float = 8.0,
+    rattle_phases_deg: tuple[float, float] = (60.0, 200.0),
+    rattle_miss: float = 0.05,
+    modes: tuple | None = None,
+    seed: int = 0,
+) -> EngineSignal:
+    """Generate engine (and optionally rattle) sound with known truth.
+
+    Parameters
+    ----------
+    fs : float
+        Sample rate [Hz].
+    duration_s : float
+        Duration [s].
+    rpm : float or (float, float)
+        Constant speed, or start and end speed of a linear run-up [rpm].
+    cylinders, strokes : int
+        Engine layout (firing order ``cylinders / (strokes/2)``).
+    order_amplitudes_Pa : dict, optional
+        Engine order -> amplitude [Pa]; default firing-order harmonics 0.2, 0.1, 0.05, 0.03 Pa.
+    misfire : float
+        0..1: the fraction of the combustion of cylinder 1 that is missing; adds
+        half orders (a pulse train with one weak pulse per cycle) to the
+        harmonic part and drops that cylinder's combustion bursts.
+    combustion_Pa : float
+        RMS of the combustion-noise bursts (band 300-2500 Hz, one per firing) [Pa].
+    knock_Pa : float
+        Peak of knock bursts (a 5-7 kHz ringing, at a random fraction of firings) [Pa].
+    knock_probability : float
+        Fraction of firings with knock.
+    noise_Pa : float
+        RMS of the broadband background noise [Pa].
+    rattle_Pa : float
+        Peak of a typical rattle impact response [Pa]; 0 for no rattle.
+    rattle_sides : {1, 2}
+        Impacts per firing period (single- or double-sided rattle).
+    rattle_jitter_deg : float
+        Scatter of the impact phase [firing-cycle degrees].
+    rattle_phases_deg : (float, float)
+        Phases of the drive and back impacts in the firing cycle [deg].
+    rattle_miss : float
+        Probability that an impact is missing.
+    modes : tuple of (f_Hz, damping_ratio, weight), optional
+        Housing modes; default: the embedded transfer-path modes.
+    seed : int
+        Random seed.
+
+    Returns
+    -------
+    EngineSignal
+    """
+    rng = np.random.default_rng(seed)
+    n = int(round(duration_s * fs))
+    t = np.arange(n) / fs
+    r0, r1 = (rpm, rpm) if np.isscalar(rpm) else rpm
+    rpm_t = r0 + (r1 - r0) * t / duration_s
+    theta = 2 * math.pi / 60 * (r0 * t + 0.5 * (r1 - r0) * t * t / duration_s)
+    fo = cylinders / (strokes / 2)
+    if order_amplitudes_Pa is None:
+        order_amplitudes_Pa = {fo * l: a for l, a in zip(range(1, 5), (0.2, 0.1, 0.05, 0.03))}
+    orders = dict(order_amplitudes_Pa)
+    if misfire > 0:
+        # one cylinder in ``cylinders`` weaker by ``misfire``: a pulse train missing part of one pulse
+        # adds every half order k/2 with amplitude misfire/cylinders times the firing-order amplitude
+        a_f = orders.get(fo, 0.2)
+        step = 0.5 if strokes == 4 else 1.0  # the cycle spans 720 deg (four-stroke) or 360 deg
+        for k in range(1, int(4 * fo / step) + 1):
+            o = k * step
+            if abs(o / fo - round(o / fo)) > 1e-9:
+                orders[o] = orders.get(o, 0.0) + a_f * misfire / cylinders
+    p = np.zeros(n)
+    for o, a in orders.items():
+        p += a * np.cos(o * theta + rng.uniform(0, 2 * math.pi))
+    from scipy.signal import butter, sosfilt
+
+    fire = firing_times(theta, fs, fo, 0.0)
+    cyc = np.arange(fire.size) % cylinders
+    # combustion noise: a band-limited noise burst after each firing (rise 0.5 ms, decay 3 ms)
+    if combustion_Pa > 0:
+        train = np.zeros(n)
+        idx = np.minimum((fire * fs).astype(int), n - 1)
+        amp = rng.lognormal(0.0, 0.3, fire.size) * np.where(cyc == 0, 1 - misfire, 1.0)
+        np.add.at(train, idx, amp)
+        tk = np.arange(int(0.02 * fs)) / fs
+        g = (1 - np.exp(-tk / 5e-4)) * np.exp(-tk / 3e-3)
+        env = np.convolve(train, g)[:n]
+        burst = sosfilt(butter(4, [300, min(2500, 0.45 * fs)], btype="band", fs=fs, output="sos"), rng.standard_normal(n))
+        c = env * burst
+        rms = np.sqrt(np.mean(c * c))
+        p += c * (combustion_Pa / rms if rms > 0 else 0.0)
+    if knock_Pa > 0:
+        sel = rng.random(fire.size) < knock_probability
+        imp = np.zeros(n)
+        idx = np.minimum(((fire[sel] + 0.002) * fs).astype(int), n - 1)
+        np.add.at(imp, idx, rng.uniform(0.3, 1.0, idx.size))
+        fk = rng.uniform(5000, 7000)
+        kn = _modes_filter(imp, fs, [(min(fk, 0.4 * fs), 0.04, 1.0)], rng)
+        pk = np.max(np.abs(kn))
+        p += kn * (knock_Pa / pk if pk > 0 else 0.0)
+    if noise_Pa > 0:
+        # background: white noise with a -3 dB/octave tilt above 200 Hz (one-pole low-pass)
+        wn = rng.standard_normal(n)
+        from scipy.signal import lfilter
+
+        a = math.exp(-2 * math.pi * 200 / fs)
+        pn = lfilter([1 - a], [1, -a], wn) + 0.1 * wn
+        p += pn * noise_Pa / np.std(pn)
+    impacts = np.zeros(0)
+    if rattle_Pa > 0:
+        if modes is None:
+            from ..config import TransferPathConfig
+
+            modes = tuple((m.frequency_Hz, m.damping_ratio, m.participation) for m in TransferPathConfig().modes)
+        times = []
+        for side in range(rattle_sides):
+            ph = math.radians(rattle_phases_deg[side])
+            tt = firing_times(theta, fs, fo, ph)
+            jit = rng.normal(0, math.radians(rattle_jitter_deg), tt.size) / (2 * math.pi * fo * np.interp(tt, t, rpm_t) / 60)
+            tt = tt + jit
+            tt = tt[(rng.random(tt.size) > rattle_miss) & (tt > 0) & (tt < duration_s - 1e-3)]
+            times.append(tt)
+        impacts = np.sort(np.concatenate(times))
+        imp = np.zeros(n)
+        np.add.at(imp, (impacts * fs).astype(int), rng.lognormal(0, 0.35, impacts.size))
+        # contact pulse: half sine of 0.15 ms
+        m = max(1, int(round(1.5e-4 * fs)))
+        imp = np.convolve(imp, np.sin(np.pi * (np.arange(m) + 0.5) / m))[:n]
+        rp = _modes_filter(imp, fs, modes, rng)
+        pk = np.percentile(np.abs(rp), 99.9) if impacts.size else 0.0
+        p += rp * (rattle_Pa / pk if pk > 0 else 0.0)
+    params = dict(
+        fs=fs, duration_s=duration_s, rpm=rpm, cylinders=cylinders, strokes=strokes, misfire=misfire,
+        combustion_Pa=combustion_Pa, knock_Pa=knock_Pa, noise_Pa=noise_Pa, rattle_Pa=rattle_Pa,
+        rattle_sides=rattle_sides, seed=seed,
+    )
+    return EngineSignal(p=p, fs=fs, rpm=rpm_t, theta=theta, orders=orders, impact_times_s=impacts,
+                        rattle=rattle_Pa > 0, params=params)
+
+
+def random_case(seed: int, *, fs: float = 16000.0, duration_s: float = 4.0, rattle: bool | None = None) -> EngineSignal:
+    """A random test/training case: idle or mild run-up, 3-6 cylinders, knock, misfire, rattle or not.
+
+    Rattle cases have an impact level drawn from -6..+12 dB re the combustion-noise RMS
+    (peak over RMS); negatives include knock in half the cases and misfire in a third.
+    """
+    rng = np.random.default_rng(seed + 7919)
+    if rattle is None:
+        rattle = bool(rng.random() < 0.5)
+    cyl = int(rng.choice([3, 4, 4, 4, 6]))
+    r = float(rng.uniform(650, 1000))
+    rpm = r if rng.random() < 0.6 else (r, r * rng.uniform(1.2, 2.0))
+    comb = float(rng.uniform(0.02, 0.08))
+    fo = cyl / 2
+    rel_db = float(rng.uniform(-6, 12))
+    amps = {fo * l: float(rng.uniform(0.05, 0.4)) / l for l in range(1, 6)}
+    return engine_signal(
+        fs=fs, duration_s=duration_s, rpm=rpm, cylinders=cyl, order_amplitudes_Pa=amps,
+        misfire=float(rng.uniform(0.3, 1.0)) if rng.random() < 0.33 else 0.0,
+        combustion_Pa=comb, knock_Pa=float(comb * rng.uniform(2, 8)) if rng.random() < 0.5 else 0.0,
+        knock_probability=float(rng.uniform(0.1, 0.6)),
+        noise_Pa=float(comb * rng.uniform(0.1, 0.5)),
+        rattle_Pa=float(comb * 10 ** (rel_db / 20) * 4) if rattle else 0.0,
+        rattle_sides=int(rng.choice([1, 2])), rattle_jitter_deg=float(rng.uniform(3, 20)),
+        rattle_phases_deg=(float(rng.uniform(0, 180)), float(rng.uniform(180, 360))),
+        rattle_miss=float(rng.uniform(0, 0.3)), seed=seed,
+    )

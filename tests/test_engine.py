@@ -335,3 +335,76 @@ def test_torque_table_fourier_and_bad_excitation(ref_engine):
 def test_engine_config_errors_name_key(text, match):
     with pytest.raises(ConfigError, match=match):
         config.loads(text)
+
+
+# --------------------------------------------------------------------------- properties
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    cyl=st.integers(1, 8),
+    strokes=st.sampled_from([4, 2]),
+    eps=st.floats(12.0, 23.0),
+    lam_p=st.floats(1.0, 2.0),
+    rho=st.floats(1.0, 1.6),
+    n1=st.floats(1.2, 1.45),
+    n2=st.floats(1.15, 1.4),
+    rod=st.floats(0.2, 0.4),
+)
+def test_mean_torque_and_period_for_any_valid_engine(cyl, strokes, eps, lam_p, rho, n1, n2, rod):
+    e = dataclasses.replace(
+        config.default().engine, cylinders=cyl, firing_order=tuple(range(1, cyl + 1)), strokes=strokes,
+        compression_ratio=eps, pressure_rise_ratio=lam_p, pre_expansion_ratio=rho, n_compression=n1,
+        n_expansion=n2, rod_ratio=rod, resolution_deg=0.5,
+    )
+    et = engine_torque(e)
+    g, p = Geometry.from_config(e), CycleParams.from_config(e)
+    L = 4 * math.pi if strokes == 4 else 2 * math.pi
+    # energy: mean torque = N W_i / cycle; 0.5 deg grid: relative error O(h²) < 1e-4 of the gas-torque swing
+    swing = float(np.ptp(et.gas_torque_Nm))
+    assert abs(et.mean_torque_Nm - cyl * indicated_work(g, p, strokes=strokes) / L) < 1e-4 * swing
+    # N identical cylinders with even firing repeat N times per cycle
+    assert et.period_rad == pytest.approx(L / cyl, rel=1e-12)
+    assert et.orders[0] == pytest.approx(2 * math.pi / (L / cyl), rel=1e-12)
+
+
+# --------------------------------------------------------------------------- documentation
+def test_public_api_documents_every_parameter():
+    import inspect
+
+    import rattlediag.engine as E
+
+    missing = []
+    for name in E.__all__:
+        obj = getattr(E, name)
+        funcs = [(name, obj)] if not inspect.isclass(obj) else [
+            (f"{name}.{m}", f) for m, f in vars(obj).items() if inspect.isfunction(f) and not m.startswith("_")
+        ]
+        for n, f in funcs:
+            if not callable(f):
+                continue
+            doc = inspect.getdoc(f) or ""
+            for par in inspect.signature(f).parameters:
+                if par not in ("self", "cls") and par not in doc:
+                    missing.append(f"{n}({par})")
+    assert not missing, missing
+
+
+def test_plots_label_axes_with_units(ref_engine):
+    from rattlediag.display import engine as D
+    from rattlediag.display._common import pyplot
+    from rattlediag.engine import engine_report
+
+    rep = engine_report(ref_engine)
+    plt = pyplot()
+    for fn in (D.plot_indicator_pv, D.plot_indicator_dimensionless, D.plot_cylinder_torque, D.plot_total_torque,
+               D.plot_fourier, D.plot_random_cycles):
+        ax = fn(rep)
+        assert "[" in ax.get_xlabel() and "[" in ax.get_ylabel(), fn.__name__
+        assert ax.lines, fn.__name__
+        plt.close(ax.figure)
+    ax = D.plot_indicator_pv(rep)
+    assert ax.get_xscale() == "log" and ax.get_yscale() == "log"
+    plt.close(ax.figure)

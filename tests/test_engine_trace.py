@@ -118,3 +118,15 @@ def test_two_stroke_trace_covers_360(tmp_path):
     assert tr.cycle_rad == pytest.approx(2 * math.pi)
     with pytest.raises(DataFileError, match="does not cover the cycle 0..720"):
         read_pressure_trace(tmp_path / "two.csv", strokes=4)
+
+
+def test_scatter_with_trace_warns_and_is_not_applied(model_trace):
+    from rattlediag.engine import engine_report
+    from rattlediag.errors import RattleDiagWarning
+
+    e, path = model_trace
+    v = dataclasses.replace(e.variation, n_expansion_sd=0.02)
+    e = dataclasses.replace(e, pressure_trace_csv=str(path), variation=v)
+    with pytest.warns(RattleDiagWarning, match="ignored with engine.pressure_trace_csv"):
+        rep = engine_report(e)
+    assert rep.random is None and rep.to_dict()["scatter"] == {"active": False}

@@ -44,7 +44,7 @@ __all__ = [
 
 
 def cycle_length_rad(strokes: int) -> float:
-    """Crank angle of one engine cycle [rad]: 4π (four-stroke) or 2π (two-stroke)."""
+    """Crank angle of one engine cycle [rad] for ``strokes`` = 4 (4π) or 2 (2π)."""
     from ..errors import ParameterError
 
     if strokes == 4:
@@ -192,7 +192,20 @@ class IndicatorPoints:
 
 
 def indicator_points(geom: Geometry, params: CycleParams) -> IndicatorPoints:
-    """Points 1..7 of the diagram (REFERENCE §4.2)."""
+    """Points 1..7 of the diagram (REFERENCE §4.2).
+
+    Parameters
+    ----------
+    geom : Geometry
+        Cylinder geometry.
+    params : CycleParams
+        Cycle parameters (scalars).
+
+    Returns
+    -------
+    IndicatorPoints
+        Angles of the four-stroke diagram [rad], volumes [m³], pressures [Pa].
+    """
     eps, rho = geom.compression_ratio, params.pre_expansion_ratio
     Vc, Vmax = geom.clearance_volume_m3, geom.max_volume_m3
     pa, pr = params.intake_pressure_Pa, params.exhaust_pressure_Pa
@@ -211,6 +224,17 @@ def indicator_points(geom: Geometry, params: CycleParams) -> IndicatorPoints:
 def indicated_work(geom: Geometry, params: CycleParams, *, strokes: int = 4) -> float:
     """Indicated work of one cylinder per cycle, closed form [J].
 
+    Parameters
+    ----------
+    geom : Geometry
+        Cylinder geometry.
+    params : CycleParams
+        Cycle parameters (scalars; n1, n2 > 1).
+    strokes : {4, 2}
+        Four-stroke (with the pumping loop) or two-stroke.
+
+    Notes
+    -----
     ``W_i = p_max(ρ−1)V_c + (p_max ρ V_c − p6 V_max)/(n2−1) − (p3 V_c − p_a V_max)/(n1−1)
     + (p_a − p_r) V_s``; the pumping term is absent for a two-stroke.
     """

@@ -70,7 +70,22 @@ def fundamental_index(amplitudes_Nm, *, rel_threshold: float = 1e-9) -> int:
 
 
 def fourier_eval(theta_rad, mean_Nm: float, orders, amplitudes_Nm, phases_rad):
-    """Evaluate ``T0 + Σ A_k sin(order_k θ + φ_k)`` [N m] at crank angles θ [rad]."""
+    """Evaluate ``T0 + Σ A_k sin(order_k θ + φ_k)``.
+
+    Parameters
+    ----------
+    theta_rad : array_like
+        Crank angle θ [rad].
+    mean_Nm : float
+        T0 [N m].
+    orders, amplitudes_Nm, phases_rad : array_like, shape (k,)
+        Orders (multiples of the crankshaft speed), amplitudes [N m], phases [rad].
+
+    Returns
+    -------
+    ndarray
+        Torque [N m], shape of ``theta_rad``.
+    """
     th = np.asarray(theta_rad, dtype=float)
     out = np.full(th.shape, float(mean_Nm))
     for o, a, p in zip(np.atleast_1d(orders), np.atleast_1d(amplitudes_Nm), np.atleast_1d(phases_rad)):
@@ -79,7 +94,20 @@ def fourier_eval(theta_rad, mean_Nm: float, orders, amplitudes_Nm, phases_rad):
 
 
 def truncation_error(torque_Nm, series_Nm) -> float:
-    """RMS of (torque − series) over the RMS of the torque's fluctuating part (dimensionless)."""
+    """Relative RMS error of a truncated series.
+
+    Parameters
+    ----------
+    torque_Nm : ndarray
+        Torque on a uniform grid over whole periods [N m].
+    series_Nm : ndarray
+        The series on the same grid [N m].
+
+    Returns
+    -------
+    float
+        RMS(torque − series) / RMS(torque − mean(torque)) (dimensionless; 0 for a constant torque).
+    """
     y = np.asarray(torque_Nm, dtype=float)
     f = np.asarray(series_Nm, dtype=float)
     fluct = np.sqrt(np.mean((y - y.mean()) ** 2))

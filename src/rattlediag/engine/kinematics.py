@@ -52,11 +52,23 @@ def piston_travel(theta, *, crank_radius_m: float, rod_ratio: float):
 
 
 def piston_travel_d1(theta, *, crank_radius_m: float, rod_ratio: float):
-    """First derivative dx_p/dθ [m/rad].
+    """First derivative of the piston travel.
 
-    ``R[sin θ + λ sin θ cos θ / sqrt(1 - λ² sin² θ)]``, equal to
-    ``R sin(θ + β) / cos β`` with ``sin β = λ sin θ`` (the tangential crank-pin
-    force of a unit piston force times R).
+    Parameters
+    ----------
+    theta : array_like
+        Crank angle from TDC [rad].
+    crank_radius_m : float
+        Crank radius R [m].
+    rod_ratio : float
+        lambda = R / L, in (0, 1).
+
+    Returns
+    -------
+    ndarray
+        dx_p/dθ [m/rad] = ``R[sin θ + λ sin θ cos θ / sqrt(1 - λ² sin² θ)]``, equal to
+        ``R sin(θ + β) / cos β`` with ``sin β = λ sin θ`` (the lever arm of the
+        piston force on the crank).
     """
     _check_lambda(rod_ratio)
     th = np.asarray(theta, dtype=float)
@@ -66,9 +78,21 @@ def piston_travel_d1(theta, *, crank_radius_m: float, rod_ratio: float):
 
 
 def piston_travel_d2(theta, *, crank_radius_m: float, rod_ratio: float):
-    """Second derivative d²x_p/dθ² [m/rad²].
+    """Second derivative of the piston travel.
 
-    ``R[cos θ + λ (cos 2θ + λ² sin⁴ θ) / (1 - λ² sin² θ)^(3/2)]``.
+    Parameters
+    ----------
+    theta : array_like
+        Crank angle from TDC [rad].
+    crank_radius_m : float
+        Crank radius R [m].
+    rod_ratio : float
+        lambda = R / L, in (0, 1).
+
+    Returns
+    -------
+    ndarray
+        d²x_p/dθ² [m/rad²] = ``R[cos θ + λ (cos 2θ + λ² sin⁴ θ) / (1 - λ² sin² θ)^(3/2)]``.
     """
     _check_lambda(rod_ratio)
     th = np.asarray(theta, dtype=float)
@@ -128,27 +152,27 @@ class Geometry:
         return self.clearance_volume_m3 + self.swept_volume_m3
 
     def travel(self, theta):
-        """Piston travel x_p(θ) [m], θ from TDC [rad]."""
+        """Piston travel x_p(θ) [m] at crank angles ``theta`` from TDC [rad]."""
         return piston_travel(theta, crank_radius_m=self.crank_radius_m, rod_ratio=self.rod_ratio)
 
     def travel_d1(self, theta):
-        """dx_p/dθ [m/rad]."""
+        """dx_p/dθ [m/rad] at crank angles ``theta`` from TDC [rad]."""
         return piston_travel_d1(theta, crank_radius_m=self.crank_radius_m, rod_ratio=self.rod_ratio)
 
     def travel_d2(self, theta):
-        """d²x_p/dθ² [m/rad²]."""
+        """d²x_p/dθ² [m/rad²] at crank angles ``theta`` from TDC [rad]."""
         return piston_travel_d2(theta, crank_radius_m=self.crank_radius_m, rod_ratio=self.rod_ratio)
 
     def volume(self, theta):
-        """Cylinder volume V(θ) = V_c + A_p x_p(θ) [m³]."""
+        """Cylinder volume V(θ) = V_c + A_p x_p(θ) [m³] at crank angles ``theta`` from TDC [rad]."""
         return self.clearance_volume_m3 + self.piston_area_m2 * self.travel(theta)
 
     def volume_d1(self, theta):
-        """dV/dθ = A_p dx_p/dθ [m³/rad]."""
+        """dV/dθ = A_p dx_p/dθ [m³/rad] at crank angles ``theta`` from TDC [rad]."""
         return self.piston_area_m2 * self.travel_d1(theta)
 
     def angle_of_travel(self, x_m: float) -> float:
-        """Crank angle in [0, π] after TDC at which the travel equals ``x_m`` [rad]."""
+        """Crank angle in [0, π] after TDC [rad] at which the travel equals ``x_m`` [m]."""
         from scipy.optimize import brentq
 
         x_m = float(x_m)

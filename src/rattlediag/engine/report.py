@@ -32,7 +32,7 @@ __all__ = ["EngineReport", "RandomCycles", "engine_report", "scatter_active"]
 
 
 def scatter_active(ecfg) -> bool:
-    """True when any standard deviation of ``[engine.variation]`` is non-zero."""
+    """True when any standard deviation of ``ecfg.variation`` (an EngineConfig's) is non-zero."""
     v = ecfg.variation
     return bool(v.n_compression_sd or v.n_expansion_sd or v.pressure_rise_ratio_sd)
 

@@ -42,17 +42,37 @@ HARMONIC_REL_THRESHOLD = 1e-9
 
 
 def grid(ecfg) -> np.ndarray:
-    """Uniform crank-angle grid over one engine cycle, endpoint excluded [rad]."""
+    """Uniform crank-angle grid over one engine cycle, endpoint excluded.
+
+    Parameters
+    ----------
+    ecfg : EngineConfig
+        Gives ``strokes`` and ``resolution_deg``.
+
+    Returns
+    -------
+    ndarray
+        Crank angles [rad] from 0 in steps of ``resolution_deg``.
+    """
     L = cycle_length_rad(ecfg.strokes)
     n = int(round(math.degrees(L) / ecfg.resolution_deg))
     return np.arange(n) * (L / n)
 
 
 def firing_angles_rad(ecfg) -> np.ndarray:
-    """Firing angle φ_c of each cylinder (index c−1 for cylinder c) [rad].
+    """Firing angle φ_c of each cylinder, relative to cylinder 1.
 
-    Cylinder ``firing_order[k]`` fires ``Σ_{j<k} Δ_j`` after cylinder
-    ``firing_order[0]``; Δ = ``firing_intervals_deg`` or even intervals.
+    Parameters
+    ----------
+    ecfg : EngineConfig
+        Gives ``cylinders``, ``strokes``, ``firing_order`` and ``firing_intervals_deg``.
+
+    Returns
+    -------
+    ndarray, shape (cylinders,)
+        φ_c [rad] at index c−1, in [0, cycle).  Cylinder ``firing_order[k]``
+        fires ``Σ_{j<k} Δ_j`` after ``firing_order[0]``, Δ the firing intervals
+        (even by default); the result is shifted so that φ_1 = 0.
     """
     n = ecfg.cylinders
     L = math.degrees(cycle_length_rad(ecfg.strokes))
@@ -84,7 +104,24 @@ def cylinder_gas_torque(psi, geom: Geometry, pressure_Pa, crankcase_pressure_Pa:
 
 
 def cylinder_inertia_torque(psi, geom: Geometry, mass_kg: float, omega_rad_s: float):
-    """Reciprocating-inertia torque of one cylinder ``−m ω² x_p'' x_p'`` [N m] at constant ω [rad/s]."""
+    """Reciprocating-inertia torque of one cylinder at constant speed.
+
+    Parameters
+    ----------
+    psi : array_like
+        Crank angle of the cylinder from TDC [rad].
+    geom : Geometry
+        Cylinder geometry.
+    mass_kg : float
+        Reciprocating mass m_rec (piston, pin, rings, small end) [kg].
+    omega_rad_s : float
+        Crankshaft speed ω [rad/s].
+
+    Returns
+    -------
+    ndarray
+        ``T_i = −m ω² (d²x_p/dψ²)(dx_p/dψ)`` [N m] (zero mean over a revolution).
+    """
     return -mass_kg * omega_rad_s**2 * geom.travel_d2(psi) * geom.travel_d1(psi)
 
 
@@ -170,20 +207,54 @@ class EngineTorque:
         return self.cylinders * self.speed_rpm / 60.0 / (self.strokes / 2.0)
 
     def torque_at(self, theta_rad):
-        """Total torque at crank angles θ [rad] (periodic linear interpolation of the grid) [N m]."""
+        """Total torque at crank angles (periodic linear interpolation of the grid).
+
+        Parameters
+        ----------
+        theta_rad : array_like
+            Engine crank angle [rad], any range (taken modulo the cycle).
+
+        Returns
+        -------
+        ndarray
+            Torque [N m].
+        """
         return np.interp(np.mod(np.asarray(theta_rad, dtype=float), self.cycle_rad), self.theta_rad,
                          self.torque_Nm, period=self.cycle_rad)
 
     def torque_at_time(self, t_s, *, speed_rpm: float | None = None):
-        """Total torque at times t [s] for θ = Ω t (speed ``speed_rpm`` or the model's) [N m].
+        """Total torque as a function of time at constant speed, θ = Ω t.
 
-        The inertia part stays the one computed at :attr:`speed_rpm`.
+        Parameters
+        ----------
+        t_s : array_like
+            Time [s]; t = 0 is the gas-exchange TDC of cylinder 1.
+        speed_rpm : float, optional
+            Speed Ω [rpm]; default the speed of the model.  The inertia part stays
+            the one computed at :attr:`speed_rpm`.
+
+        Returns
+        -------
+        ndarray
+            Torque [N m].
         """
         om = float(rpm_to_rad_s(self.speed_rpm if speed_rpm is None else speed_rpm))
         return self.torque_at(om * np.asarray(t_s, dtype=float))
 
     def fourier_torque(self, theta_rad):
-        """Truncated Fourier series ``T0 + Σ_{l≤L} T_l sin(l (2π/period) θ + φ_l)`` [N m]."""
+        """Truncated Fourier series ``T0 + Σ_{l≤L} T_l sin(l (2π/period) θ + φ_l)``.
+
+        Parameters
+        ----------
+        theta_rad : array_like
+            Engine crank angle [rad].
+
+        Returns
+        -------
+        ndarray
+            Torque of the series [N m]; for four identical cylinders the terms
+            are the orders 2, 4, ..., 2L (``(N_e/2) l``).
+        """
         return fourier_eval(theta_rad, self.mean_torque_Nm, self.fourier_orders,
                             self.fourier_amplitudes_Nm, self.fourier_phases_rad)
 

@@ -66,7 +66,13 @@ class PressureTrace:
     source: str = ""
 
     def pressure(self, psi):
-        """Pressure [Pa] at cylinder angles ``psi`` [rad] (periodic linear interpolation)."""
+        """Pressure [Pa] at cylinder angles ``psi`` [rad] (periodic linear interpolation).
+
+        Parameters
+        ----------
+        psi : array_like
+            Crank angle of the cylinder [rad], any range (taken modulo the cycle).
+        """
         return np.interp(np.mod(np.asarray(psi, dtype=float), self.cycle_rad), self.theta_rad,
                          self.pressure_Pa, period=self.cycle_rad)
 
@@ -158,7 +164,22 @@ def read_pressure_trace(path: str | Path, *, strokes: int = 4) -> PressureTrace:
 
 
 def write_pressure_trace(path: str | Path, theta_rad, pressure_Pa) -> Path:
-    """Write a trace CSV atomically (angles in deg, pressures in bar, full precision)."""
+    """Write a trace CSV atomically (angles in deg, pressures in bar, full precision).
+
+    Parameters
+    ----------
+    path : str or Path
+        Output file (never a registered input file).
+    theta_rad : array_like
+        Crank angle of the cylinder [rad], increasing, in [0, cycle].
+    pressure_Pa : array_like
+        Absolute pressure [Pa].
+
+    Returns
+    -------
+    Path
+        The file written.
+    """
     from .._files import write_csv
 
     th = np.degrees(np.asarray(theta_rad, dtype=float))

@@ -1,0 +1,322 @@
+"""Rendering impacts to sound pressure: exact impact times, analytic modal responses, blocks.
+
+Every impact is a half-sine contact pulse (REFERENCE §3.2) starting at its exact time
+``t_i``; nothing is rounded to the sample grid.
+
+* Modal path: during the pulse the response of mode k is evaluated in closed form at each
+  sample time, ``y_k(tau) = w_k omega_k Im[exp(s_k tau) I(tau; s_k)]`` (``tau = t_n - t_i``).
+  After the pulse it is a free decay ``Im[c_k exp(s_k tau)]``, which is injected into a
+  complex first-order recursion ``z[n] = exp(s_k / fs) z[n-1] + x[n]`` at the first sample
+  after the pulse with its exact value there, so every later sample is the analytic decay
+  at the exact time too. Cost: O(samples x modes + impacts x modes).
+* Measured path: the contact force is sampled from its analytic form and convolved with the
+  measured impulse response (overlap-add across blocks).
+
+Long renders are produced in blocks (:func:`iter_blocks`), so a file can be streamed to disk.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ParameterError
+from ..models.results import ImpactEvents
+from .transfer import MeasuredPath, ModalPath, build_path, contact_duration_s, pulse_integral
+
+__all__ = [
+    "infer_restitution",
+    "render_impacts",
+    "iter_blocks",
+    "prepare_sources",
+    "Source",
+    "expected_level",
+    "DEFAULT_BLOCK",
+]
+
+DEFAULT_BLOCK = 1 << 17
+"""Samples per rendered block (2.7 s at 48 kHz)."""
+
+_DECAYED = 46.0  # exp(-46) ~ 1e-20: a ring-down older than this many time constants is dropped
+
+
+def infer_restitution(events: ImpactEvents, default: float = 0.5) -> float:
+    """Restitution of the impacts: ``e = J / (m v) - 1`` (median over the events).
+
+    With a driver of infinite inertia the impulse on the gear is ``J = m (1 + e) v``; a value
+    stored in ``events.extra["restitution"]`` wins, ``default`` is used without events.
+    """
+    if "restitution" in events.extra:
+        return float(events.extra["restitution"])
+    v = np.asarray(events.speed_m_s, dtype=float)
+    j = np.asarray(events.impulse_N_s, dtype=float)
+    ok = (v > 0) & (j > 0)
+    if not np.any(ok) or events.effective_mass_kg <= 0:
+        return default
+    e = np.median(j[ok] / (events.effective_mass_kg * v[ok]) - 1.0)
+    return float(min(max(e, 0.0), 1.0))
+
+
+@dataclass(frozen=True, eq=False)
+class Source:
+    """Impacts prepared for rendering: sample positions, signed amplitudes, pulse duration.
+
+    ``u`` are the impact times in samples after ``t0`` (fractional), ``amp`` the signed
+    amplitudes (modal path: pressure scale [Pa s^0.5 ...] so that ``amp * y`` is the pressure;
+    measured path: impulse [N s] times flank sign), ``tc`` the contact duration [s].
+    """
+
+    u: np.ndarray
+    amp: np.ndarray
+    tc: float
+    restitution: float
+    count: int
+
+
+def prepare_sources(events, path, *, fs: float, t0_s: float, restitution: float | None = None) -> list[Source]:
+    """Turn one or several :class:`ImpactEvents` into render sources for ``path``."""
+    if isinstance(events, ImpactEvents):
+        events = (events,)
+    out = []
+    for ev in events:
+        if len(ev) == 0:
+            continue
+        e = infer_restitution(ev) if restitution is None else float(restitution)
+        tc = contact_duration_s(ev.effective_mass_kg, ev.contact_stiffness_N_per_m, e)
+        flank = np.asarray(ev.flank, dtype=float)
+        if isinstance(path, ModalPath):
+            amp = path.amplitudes(ev.energy_J, flank, tc)
+        else:
+            amp = np.sign(flank) * np.asarray(ev.impulse_N_s, dtype=float)
+        u = (np.asarray(ev.t_s, dtype=float) - t0_s) * fs
+        out.append(Source(u=u, amp=amp, tc=tc, restitution=e, count=len(ev)))
+    return out
+
+
+def _check_render_args(fs, duration_s) -> tuple[float, int]:
+    fs = float(fs)
+    if not (math.isfinite(fs) and fs > 0):
+        raise ParameterError(f"fs={fs!r} Hz must be finite and > 0")
+    d = float(duration_s)
+    if not (math.isfinite(d) and d > 0):
+        raise ParameterError(f"duration_s={duration_s!r} must be > 0")
+    return fs, int(round(d * fs))
+
+
+# --------------------------------------------------------------------------- modal rendering
+def _modal_blocks(sources: Sequence[Source], path: ModalPath, fs: float, n_total: int, block: int):
+    s = path.poles
+    g = path.gains
+    lam = np.exp(s / fs)
+    decay = -s.real  # zeta omega [1/s]
+    # injections: (sample index, per-mode complex value), from every source
+    inj_n, inj_v = [], []
+    direct = []  # (n0, rel, amp, tc) per source for the during-pulse samples
+    for src in sources:
+        c = g * pulse_integral(src.tc, s, src.tc)  # w_k omega_k I(t_c; s_k)
+        n_inj = np.ceil(src.u + src.tc * fs)
+        n_inj = np.maximum(n_inj, 0.0)
+        tau = (n_inj - src.u) / fs
+        keep = (n_inj < n_total) & (tau * decay.min() < _DECAYED) & (src.amp != 0)
+        if np.any(keep):
+            v = src.amp[keep, None] * c[None, :] * np.exp(s[None, :] * tau[keep, None])
+            inj_n.append(n_inj[keep].astype(np.int64))
+            inj_v.append(v)
+        direct.append(src)
+    if inj_n:
+        inj_n = np.concatenate(inj_n)
+        inj_v = np.concatenate(inj_v)
+        order = np.argsort(inj_n, kind="stable")
+        inj_n, inj_v = inj_n[order], inj_v[order]
+    else:
+        inj_n, inj_v = np.zeros(0, dtype=np.int64), np.zeros((0, s.size), dtype=complex)
+
+    z = np.zeros(s.size, dtype=complex)
+    from scipy.signal import lfilter
+
+    for b0 in range(0, n_total, block):
+        n = min(block, n_total - b0)
+        out = np.zeros(n)
+        # free decays, by recursion per mode
+        lo, hi = np.searchsorted(inj_n, [b0, b0 + n])
+        x = np.zeros((s.size, n), dtype=complex)
+        if hi > lo:
+            np.add.at(x, (slice(None), inj_n[lo:hi] - b0), inj_v[lo:hi].T)
+        for k in range(s.size):
+            yk, zf = lfilter([1.0], [1.0, -lam[k]], x[k], zi=[lam[k] * z[k]])
+            z[k] = yk[-1]
+            out += yk.imag
+        # samples during contact, in closed form
+        for src in direct:
+            m = int(math.ceil(src.tc * fs)) + 1
+            first = np.ceil(src.u)
+            sel = (first < b0 + n) & (src.u + src.tc * fs > b0) & (src.amp != 0)
+            if not np.any(sel):
+                continue
+            nn = first[sel, None] + np.arange(m)[None, :]
+            tau = (nn - src.u[sel, None]) / fs
+            ok = (tau >= 0) & (tau < src.tc) & (nn >= b0) & (nn < b0 + n)
+            if not np.any(ok):
+                continue
+            tt = tau[ok][:, None]
+            y = np.sum((g[None, :] * np.exp(s[None, :] * tt) * pulse_integral(tt, s[None, :], src.tc)).imag, axis=1)
+            amp = np.broadcast_to(src.amp[sel, None], tau.shape)[ok]
+            np.add.at(out, (nn[ok] - b0).astype(np.int64), amp * y)
+        yield out
+
+
+# --------------------------------------------------------------------------- measured rendering
+def _force_block(sources: Sequence[Source], fs: float, b0: int, n: int) -> np.ndarray:
+    """Sampled contact force [N] on samples b0..b0+n-1 (``f = J (pi/(2 tc)) sin(pi tau/tc)``)."""
+    out = np.zeros(n)
+    for src in sources:
+        m = int(math.ceil(src.tc * fs)) + 1
+        first = np.ceil(src.u)
+        sel = (first < b0 + n) & (src.u + src.tc * fs > b0)
+        if not np.any(sel):
+            continue
+        nn = first[sel, None] + np.arange(m)[None, :]
+        tau = (nn - src.u[sel, None]) / fs
+        ok = (tau >= 0) & (tau < src.tc) & (nn >= b0) & (nn < b0 + n)
+        f = (math.pi / (2 * src.tc)) * np.sin(math.pi * tau / src.tc) * src.amp[sel, None]
+        np.add.at(out, (nn[ok] - b0).astype(np.int64), f[ok])
+    return out
+
+
+def _measured_blocks(sources: Sequence[Source], path: MeasuredPath, fs: float, n_total: int, block: int):
+    from scipy.signal import oaconvolve
+
+    h = path.ir / fs
+    L = h.size
+    # pre-roll: impacts up to one response length before t0 still ring into the window
+    pre = _force_block(sources, fs, -L, L)
+    carry = oaconvolve(pre, h)[L:] if np.any(pre) else np.zeros(L - 1)
+    for b0 in range(0, n_total, block):
+        n = min(block, n_total - b0)
+        f = _force_block(sources, fs, b0, n)
+        y = oaconvolve(f, h) if np.any(f) else np.zeros(n + L - 1)
+        y[: L - 1] += carry
+        carry = y[n:].copy()
+        yield y[:n]
+
+
+def iter_blocks(events, path, *, fs: float, duration_s: float, t0_s: float = 0.0,
+                restitution: float | None = None, block: int = DEFAULT_BLOCK) -> Iterator[np.ndarray]:
+    """Sound pressure [Pa] of the impacts, block by block.
+
+    Parameters
+    ----------
+    events : ImpactEvents or sequence of ImpactEvents
+        Impacts (one object per loose gear).
+    path : ModalPath or MeasuredPath
+        Transfer path (:func:`rattlediag.synthesis.transfer.build_path`).
+    fs : float
+        Sample rate [Hz].
+    duration_s : float
+        Rendered duration [s] from ``t0_s``.
+    t0_s : float
+        Time of the first sample [s]; impacts before it still ring into the window.
+    restitution : float, optional
+        Restitution used for the contact duration; default inferred from the events.
+    block : int
+        Samples per block.
+
+    Yields
+    ------
+    ndarray, shape (<= block,)
+        Consecutive blocks of sound pressure [Pa].
+    """
+    fs, n_total = _check_render_args(fs, duration_s)
+    if isinstance(path, MeasuredPath):
+        path = path.resampled(fs)
+    sources = prepare_sources(events, path, fs=fs, t0_s=t0_s, restitution=restitution)
+    if not sources:
+        for b0 in range(0, n_total, block):
+            yield np.zeros(min(block, n_total - b0))
+        return
+    if isinstance(path, ModalPath):
+        yield from _modal_blocks(sources, path, fs, n_total, block)
+    else:
+        if block < path.ir.size:
+            block = path.ir.size
+        yield from _measured_blocks(sources, path, fs, n_total, block)
+
+
+def render_impacts(events, transfer_path_cfg, *, fs: float, duration_s: float, t0_s: float = 0.0,
+                   restitution: float | None = None) -> np.ndarray:
+    """Sound pressure at the listener [Pa] from tooth impacts.
+
+    Parameters
+    ----------
+    events : ImpactEvents or sequence of ImpactEvents
+        Impacts in physical units (models/results.py).
+    transfer_path_cfg : TransferPathConfig or ModalPath or MeasuredPath
+        The ``[transfer_path]`` configuration (or an already built path).
+    fs : float
+        Sample rate [Hz].
+    duration_s : float
+        Duration [s]; the result has ``round(duration_s * fs)`` samples.
+    t0_s : float
+        Time of the first sample [s].
+    restitution : float, optional
+        Restitution for the contact duration (default: inferred from the events).
+
+    Returns
+    -------
+    ndarray, shape (n_samples,)
+        Sound pressure [Pa]. Exactly zero without impacts.
+    """
+    path = transfer_path_cfg
+    if not isinstance(path, ModalPath | MeasuredPath):
+        path = build_path(transfer_path_cfg, fs=fs)
+    blocks = list(iter_blocks(events, path, fs=fs, duration_s=duration_s, t0_s=t0_s, restitution=restitution))
+    return np.concatenate(blocks) if blocks else np.zeros(0)
+
+
+def expected_level(events, path, *, t0_s: float | None = None, duration_s: float | None = None,
+                   restitution: float | None = None) -> dict:
+    """Expected Leq of the rendered impacts, assuming incoherent pulses.
+
+    For the modal path ``Leq = 10 log10(P_R sigma rho c / (2 pi R^2) / p0^2)`` (Z) plus the
+    A-weighting correction of the pulse spectrum; for a measured path the energies of the
+    force pulses through it. Only impacts inside ``[t0_s, t0_s + duration_s)`` count (default:
+    the events' own window).
+
+    Returns
+    -------
+    dict
+        ``level_dB``, ``level_dBA`` [dB re 20 µPa] (None when silent), ``impacts``, ``rattle_power_W``.
+    """
+    from ..units import P_REF
+
+    if isinstance(events, ImpactEvents):
+        events = (events,)
+    events = tuple(events)
+    if not events:
+        return {"level_dB": None, "level_dBA": None, "impacts": 0, "rattle_power_W": 0.0}
+    t0 = events[0].t_start_s if t0_s is None else t0_s
+    d = events[0].duration_s if duration_s is None else duration_s
+    ez = ea = 0.0
+    count = 0
+    power = 0.0
+    for ev in events:
+        w = (ev.t_s >= t0) & (ev.t_s < t0 + d)
+        count += int(np.sum(w))
+        if not np.any(w):
+            continue
+        e = infer_restitution(ev) if restitution is None else restitution
+        tc = contact_duration_s(ev.effective_mass_kg, ev.contact_stiffness_N_per_m, e)
+        power += float(np.sum(ev.energy_J[w])) / d
+        if isinstance(path, ModalPath):
+            energy = float(np.sum(ev.energy_J[w])) * path.energy_to_pressure2
+            ez += energy
+            ea += energy * path.shape_energy(tc, a_weighted=True) / path.shape_energy(tc)
+        else:
+            j2 = float(np.sum(np.asarray(ev.impulse_N_s[w]) ** 2))
+            ez += j2 * path.pulse_energy(tc)
+            ea += j2 * path.pulse_energy(tc, a_weighted=True)
+    to_db = lambda x: (10.0 * math.log10(x / d / P_REF**2) if x > 0 else None)  # noqa: E731
+    return {"level_dB": to_db(ez), "level_dBA": to_db(ea), "impacts": count, "rattle_power_W": power}

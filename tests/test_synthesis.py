@@ -1,0 +1,241 @@
+"""Synthesis: contact pulses, exact-time modal rendering, measured paths, engine noise."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import quad
+
+from rattlediag import config, levels
+from rattlediag.errors import DataFileError, ParameterError
+from rattlediag.models.results import ImpactEvents
+from rattlediag.synthesis import transfer as T
+from rattlediag.synthesis.engine_noise import engine_noise
+from rattlediag.synthesis.render import expected_level, infer_restitution, iter_blocks, render_impacts
+
+FS = 48000.0
+
+
+def one_mode(f=2000.0, zeta=0.02, w=1.0):
+    return T.ModalPath(freqs_hz=np.array([f]), damping=np.array([zeta]), participation=np.array([w]),
+                       radiation_efficiency=0.3, distance_m=1.0, radiating_area_m2=0.12)
+
+
+def events(t, *, v=0.3, m=0.7, e=0.5, k=3e8, flank=None, duration=0.1, t0=0.0):
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    v = np.broadcast_to(np.asarray(v, dtype=float), t.shape).copy()
+    fl = np.ones(t.size, dtype=np.int8) if flank is None else np.asarray(flank, dtype=np.int8)
+    return ImpactEvents(
+        t_s=t, flank=fl, speed_m_s=v, impulse_N_s=m * (1 + e) * v, energy_J=0.5 * m * (1 - e * e) * v**2,
+        sticks=np.zeros(t.size, dtype=bool), t_start_s=t0, duration_s=duration, effective_mass_kg=m,
+        contact_stiffness_N_per_m=k,
+    )
+
+
+# --------------------------------------------------------------------------- contact pulse
+def test_contact_duration_of_reference_example():
+    # REFERENCE §3.2: k = 2e8 N/m, m_e = 0.3 kg: f_c = sqrt(k/m)/2pi = 4.1 kHz, t_c ~ 0.12 ms
+    tc = T.contact_duration_s(0.3, 2e8, 1.0)
+    assert tc == pytest.approx(math.pi / math.sqrt(2e8 / 0.3), rel=1e-12)
+    assert tc == pytest.approx(0.12e-3, rel=0.02)  # "t_c ~ 0.12 ms" quoted to 2 digits
+    assert math.sqrt(2e8 / 0.3) / (2 * math.pi) == pytest.approx(4.1e3, rel=0.01)
+
+
+@pytest.mark.parametrize("e", [0.2, 0.5, 0.8], ids=lambda e: f"e={e}")
+def test_spring_dashpot_contact_reproduces_restitution(e):
+    # a linear spring-dashpot of damping ratio zeta_c leaves contact after pi/omega_d with the
+    # velocity ratio exp(-pi zeta / sqrt(1 - zeta^2)); it must equal e (REFERENCE §3.2)
+    z = T.contact_damping_ratio(e)
+    assert math.exp(-math.pi * z / math.sqrt(1 - z * z)) == pytest.approx(e, rel=1e-12)
+    wc = math.sqrt(3e8 / 0.7)
+    assert T.contact_duration_s(0.7, 3e8, e) == pytest.approx(math.pi / (wc * math.sqrt(1 - z * z)), rel=1e-12)
+
+
+def test_pulse_integral_matches_quadrature():
+    tc = 1.5e-4
+    f = lambda u: (math.pi / (2 * tc)) * math.sin(math.pi * u / tc)  # noqa: E731
+    assert quad(f, 0, tc)[0] == pytest.approx(1.0, abs=1e-12)  # unit area
+    s = -300.0 + 2j * math.pi * 3000.0
+    for tau in (0.3 * tc, tc):
+        re = quad(lambda u: (f(u) * np.exp(-s * u)).real, 0, tau, epsabs=1e-14)[0]
+        im = quad(lambda u: (f(u) * np.exp(-s * u)).imag, 0, tau, epsabs=1e-14)[0]
+        assert complex(T.pulse_integral(tau, s, tc)) == pytest.approx(re + 1j * im, rel=1e-10, abs=1e-14)
+    # spectrum: 1 at DC, |F| = pi/4 at f = 1/(2 tc) (the removable singularity), first zero at 1.5/tc
+    spec = T.pulse_spectrum(np.array([0.0, 1 / (2 * tc), 1.5 / tc]), tc)
+    np.testing.assert_allclose(np.abs(spec), [1.0, math.pi / 4, 0.0], atol=1e-9)
+
+
+# --------------------------------------------------------------------------- modal rendering
+def test_impact_timing_is_exact_to_a_fraction_of_a_sample():
+    # one mode; impact at a non-integer sample time; every sample equals the analytic response
+    # a * int_0^tc f(u) w omega exp(-zeta omega (tau-u)) sin(omega_d (tau-u)) du, by quadrature
+    path = one_mode()
+    t_i = 0.01 + 0.37 / FS
+    ev = events([t_i])
+    p = render_impacts(ev, path, fs=FS, duration_s=0.05)
+    tc = T.contact_duration_s(0.7, 3e8, 0.5)
+    a = path.amplitudes(ev.energy_J, ev.flank, tc)[0]
+    w = 2 * math.pi * 2000.0
+    wd = w * math.sqrt(1 - 0.02**2)
+
+    def y(tau):
+        g = lambda u: (math.pi / (2 * tc)) * math.sin(math.pi * u / tc) * w * math.exp(-0.02 * w * (tau - u)) * math.sin(wd * (tau - u))  # noqa: E731,E501
+        return quad(g, 0, min(tau, tc), limit=200, epsabs=1e-15)[0]
+
+    n0 = int(math.ceil(t_i * FS))
+    idx = np.r_[n0 - 2 : n0 + 25, 1500, 2399]  # before, during and after the pulse, and late ring-down
+    ref = np.array([a * y(i / FS - t_i) if i / FS >= t_i else 0.0 for i in idx])
+    np.testing.assert_allclose(p[idx], ref, rtol=0, atol=1e-10 * np.max(np.abs(ref)))
+    # a quarter-sample shift changes the samples as the analytic response says (no rounding)
+    p2 = render_impacts(events([t_i + 0.25 / FS]), path, fs=FS, duration_s=0.05)
+    ref2 = np.array([a * y(i / FS - t_i - 0.25 / FS) for i in idx[5:20]])
+    np.testing.assert_allclose(p2[idx[5:20]], ref2, rtol=0, atol=1e-10 * np.max(np.abs(ref)))
+    # rounding to the grid would leave the samples unchanged; the shift moves the 2 kHz ring-down
+    # by omega * dt = 0.065 rad of phase, i.e. about 6.5 % of its peak
+    assert np.max(np.abs(p2 - p)) > 0.5 * 2 * math.pi * 2000.0 * 0.25 / FS * np.max(np.abs(p))
+
+
+def test_pulse_energy_is_sigma_times_impact_energy_over_hemisphere():
+    path = one_mode(f=1000.0, zeta=0.03)
+    ev = events([0.001], duration=1.0)
+    p = render_impacts(ev, path, fs=FS, duration_s=1.0)
+    r = T.hemisphere_radius_m(1.0, 0.12)
+    # acoustic energy through the hemisphere: 2 pi R^2 / (rho c) * int p^2 dt = sigma * E
+    acoustic = 2 * math.pi * r**2 / T.RHO_C * np.sum(p**2) / FS
+    assert acoustic == pytest.approx(0.3 * ev.energy_J[0], rel=1e-3)  # sampling of int p^2 dt
+
+
+def test_flanks_push_in_opposite_directions_and_blocks_join_seamlessly():
+    path = T.build_path(config.default().transfer_path, fs=FS)
+    rng = np.random.default_rng(1)
+    t = np.sort(rng.uniform(0.0, 0.5, 60))
+    fl = np.where(rng.uniform(size=60) < 0.5, 1, -1)
+    ev = events(t, flank=fl, duration=0.5, v=rng.uniform(0.05, 0.4, 60))
+    whole = render_impacts(ev, path, fs=FS, duration_s=0.5)
+    blocks = np.concatenate(list(iter_blocks(ev, path, fs=FS, duration_s=0.5, block=997)))
+    np.testing.assert_allclose(blocks, whole, rtol=0, atol=1e-12 * np.max(np.abs(whole)))
+    one = render_impacts(events([0.1]), path, fs=FS, duration_s=0.2)
+    back = render_impacts(events([0.1], flank=[-1]), path, fs=FS, duration_s=0.2)
+    np.testing.assert_array_equal(back, -one)
+
+
+def test_expected_level_matches_rendered_level():
+    path = T.build_path(config.default().transfer_path, fs=FS)
+    rng = np.random.default_rng(7)
+    t = np.sort(rng.uniform(0.0, 2.0, 400))
+    ev = events(t, duration=2.0, v=rng.uniform(0.1, 0.3, 400))
+    p = render_impacts(ev, path, fs=FS, duration_s=2.0)
+    exp = expected_level(ev, path)
+    # incoherent pulses: the expectation holds to the scatter of overlapping ring-downs (< 0.5 dB)
+    assert levels.leq_db(p, FS, weighting="A") == pytest.approx(exp["level_dBA"], abs=0.5)
+    assert levels.leq_db(p, FS) == pytest.approx(exp["level_dB"], abs=0.5)
+
+
+def test_no_impacts_render_exact_silence():
+    path = one_mode()
+    ev = ImpactEvents.empty(0.0, 1.0, 0.7)
+    p = render_impacts(ev, path, fs=FS, duration_s=0.3)
+    assert p.shape == (14400,) and np.all(p == 0.0)
+
+
+def test_restitution_is_inferred_from_impulse_and_speed():
+    assert infer_restitution(events([0.1, 0.2], e=0.35)) == pytest.approx(0.35, abs=1e-12)
+
+
+def test_render_arguments_are_checked():
+    with pytest.raises(ParameterError, match="duration_s=-1"):
+        render_impacts(events([0.1]), one_mode(), fs=FS, duration_s=-1)
+    with pytest.raises(ParameterError, match="fs=0"):
+        render_impacts(events([0.1]), one_mode(), fs=0, duration_s=1)
+
+
+# --------------------------------------------------------------------------- measured paths
+def _single_mode_ir(fs, n, f=1500.0, zeta=0.03, gain=2.0):
+    w = 2 * math.pi * f
+    t = np.arange(n) / fs
+    return gain * w * np.exp(-zeta * w * t) * np.sin(w * math.sqrt(1 - zeta**2) * t)
+
+
+def test_measured_impulse_response_path_agrees_with_the_modal_path(tmp_path):
+    import soundfile as sf
+
+    # a measured IR equal to one mode's impulse response [Pa/(N s)], and the modal path whose
+    # amplitude is set so that amp * y = J * (h * f): both must give the same pressure
+    h = _single_mode_ir(FS, 9600)
+    wav = tmp_path / "ir.wav"
+    sf.write(wav, h / 1000.0, int(FS), subtype="DOUBLE")
+    meas = T.load_impulse_response_wav(wav)
+    meas = T.MeasuredPath(ir=meas.ir * 1000.0, fs=meas.fs, source=meas.source)
+    ev = events([0.01 + 0.3 / FS, 0.05 + 0.71 / FS], duration=0.1)
+    pm = render_impacts(ev, meas, fs=FS, duration_s=0.1)
+    modal = T.ModalPath(freqs_hz=np.array([1500.0]), damping=np.array([0.03]), participation=np.array([2.0]),
+                        radiation_efficiency=0.3, distance_m=1.0, radiating_area_m2=0.12)
+    tc = T.contact_duration_s(0.7, 3e8, 0.5)
+    from rattlediag.synthesis.render import Source, _modal_blocks
+
+    src = Source(u=ev.t_s * FS, amp=ev.impulse_N_s, tc=tc, restitution=0.5, count=2)
+    ref = np.concatenate(list(_modal_blocks([src], modal, FS, pm.size, 1 << 20)))
+    # the sampled-force convolution approximates the continuous one: 1 % of the peak
+    np.testing.assert_allclose(pm, ref, rtol=0, atol=0.01 * np.max(np.abs(ref)))
+    exp = expected_level(ev, meas)
+    assert levels.leq_db(pm, FS) == pytest.approx(exp["level_dB"], abs=0.3)
+
+
+def test_frf_csv_round_trip(tmp_path):
+    f0, z, g = 1500.0, 0.03, 2.0
+    w0 = 2 * math.pi * f0
+    f = np.linspace(0.0, 20000.0, 8001)
+    s = 2j * math.pi * f
+    wd = w0 * math.sqrt(1 - z * z)
+    H = g * w0 * wd / ((s + z * w0) ** 2 + wd**2)  # Laplace transform of the single-mode IR [Pa/N]
+    csvf = tmp_path / "frf.csv"
+    csvf.write_text("f_Hz,re,im\n" + "\n".join(f"{float(a)!r},{float(b.real)!r},{float(b.imag)!r}" for a, b in zip(f, H)) + "\n")
+    path = T.load_frf_csv(csvf, fs=FS)
+    probe = np.array([500.0, 1400.0, 1500.0, 3000.0])
+    Hp = g * w0 * wd / ((2j * math.pi * probe + z * w0) ** 2 + wd**2)
+    np.testing.assert_allclose(np.abs(path.frf(probe)), np.abs(Hp), rtol=0.03)  # interpolation of the FRF
+
+
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ("freq,re,im\n1,0,0\n2,0,0\n", "line 1 must be the header"),
+        ("f_Hz,re,im\n1,0,0\n2,x,0\n", "line 3 is not numeric"),
+        ("f_Hz,re,im\n1,0,0\n2,0\n", "line 3 has 2 fields"),
+        ("f_Hz,re,im\n2,0,0\n1,0,0\n", "line 3: f_Hz=1.0 must be >= 0 and increase"),
+        ("f_Hz,re,im\n1,0,0\n", "at least 2 data rows"),
+        ("", "line 1 must be the header"),
+    ],
+    ids=["header", "numeric", "fields", "order", "rows", "empty"],
+)
+def test_malformed_frf_csv_is_refused_naming_the_line(tmp_path, text, match):
+    p = tmp_path / "frf.csv"
+    p.write_text(text)
+    with pytest.raises(DataFileError, match=match):
+        T.load_frf_csv(p, fs=FS)
+
+
+def test_missing_and_bad_measured_files(tmp_path):
+    with pytest.raises(DataFileError, match="does not exist"):
+        T.load_frf_csv(tmp_path / "nope.csv", fs=FS)
+    with pytest.raises(DataFileError, match="does not exist"):
+        T.load_impulse_response_wav(tmp_path / "nope.wav")
+    bad = tmp_path / "bad.wav"
+    bad.write_bytes(b"RIFF1234WAVEjunk")
+    with pytest.raises(DataFileError, match="not a readable audio file"):
+        T.load_impulse_response_wav(bad)
+
+
+# --------------------------------------------------------------------------- engine noise
+def test_engine_noise_level_and_firing_frequency():
+    p = engine_noise(speed_rpm=800.0, cylinders=4, strokes=4, fs=FS, duration_s=6.0, level_dBA=72.0, seed=3)
+    # the level is set analytically; the estimate of the noise part scatters by < 0.2 dB over 6 s
+    assert levels.leq_db(p, FS, weighting="A") == pytest.approx(72.0, abs=0.3)
+    spec = np.abs(np.fft.rfft(p))
+    f = np.fft.rfftfreq(p.size, 1 / FS)
+    low = (f > 5) & (f < 60)
+    assert f[low][np.argmax(spec[low])] == pytest.approx(800 / 60 * 2, abs=1 / 6.0)  # 26.67 Hz, 1 bin
+    q = engine_noise(speed_rpm=800.0, cylinders=4, strokes=4, fs=FS, duration_s=6.0, level_dBA=72.0, seed=3)
+    np.testing.assert_array_equal(p, q)

@@ -115,9 +115,12 @@ def test_mean_torque_is_indicated_work_over_4pi(ref_engine):
     et = engine_torque(ref_engine)
     g, p = Geometry.from_config(ref_engine), CycleParams.from_config(ref_engine)
     w = indicated_work(g, p)
-    # 0.25 deg grid: kinks at the corner points give an O(h²) error of ~4e-6 relative
-    assert et.mean_torque_Nm == pytest.approx(4 * w / (4 * math.pi), rel=2e-5)
+    assert et.mean_torque_Nm == pytest.approx(4 * w / (4 * math.pi), rel=1e-13)
     assert et.mean_torque_Nm == pytest.approx(66.90, abs=5e-3)  # §4.2: 4-cyl mean 66.90 N m
+    assert et.mean_torque_Nm / 4 == pytest.approx(16.7240, abs=5e-5)  # §4.2, per cylinder
+    # the sampled torque itself integrates to the same: 0.25 deg grid, the kinks at the corner
+    # points give an O(h²) error of ~4e-6 relative
+    assert np.mean(et.torque_Nm) == pytest.approx(4 * w / (4 * math.pi), rel=2e-5)
     assert et.indicated_work_J_per_cylinder == pytest.approx(w, rel=1e-15)
 
 
@@ -125,7 +128,7 @@ def test_inertia_torque_has_zero_mean(ref_engine):
     e = dataclasses.replace(ref_engine, include_inertia=True)
     et = engine_torque(e)
     assert abs(np.mean(et.inertia_torque_Nm)) < 1e-9 * np.max(np.abs(et.inertia_torque_Nm))
-    assert et.mean_torque_Nm == pytest.approx(engine_torque(ref_engine).mean_torque_Nm, rel=1e-12)
+    assert np.mean(et.torque_Nm) == pytest.approx(np.mean(engine_torque(ref_engine).torque_Nm), rel=1e-12)
 
 
 def test_motoring_gives_zero_mean_torque(ref_engine):
@@ -137,6 +140,7 @@ def test_motoring_gives_zero_mean_torque(ref_engine):
     assert abs(indicated_work(g, p)) < 1e-12  # J
     et = engine_torque(e)
     # the swing is hundreds of N m; the mean is zero to rounding
+    assert abs(np.mean(et.torque_Nm)) < 1e-9 * np.ptp(et.torque_Nm)
     assert abs(et.mean_torque_Nm) < 1e-9 * np.ptp(et.torque_Nm)
 
 
@@ -146,7 +150,7 @@ def test_two_stroke_mean_torque():
     g, p = Geometry.from_config(e), CycleParams.from_config(e)
     et = engine_torque(e)
     w = indicated_work(g, p, strokes=2)
-    assert et.mean_torque_Nm == pytest.approx(3 * w / (2 * math.pi), rel=2e-5)
+    assert np.mean(et.torque_Nm) == pytest.approx(3 * w / (2 * math.pi), rel=2e-5)  # grid: O(h²)
     assert math.degrees(et.period_rad) == pytest.approx(120.0, abs=1e-9)
     assert et.orders[0] == pytest.approx(3.0)  # two-stroke fires N times per revolution
 
@@ -364,7 +368,7 @@ def test_mean_torque_and_period_for_any_valid_engine(cyl, strokes, eps, lam_p, r
     L = 4 * math.pi if strokes == 4 else 2 * math.pi
     # energy: mean torque = N W_i / cycle; 0.5 deg grid: relative error O(h²) < 1e-4 of the gas-torque swing
     swing = float(np.ptp(et.gas_torque_Nm))
-    assert abs(et.mean_torque_Nm - cyl * indicated_work(g, p, strokes=strokes) / L) < 1e-4 * swing
+    assert abs(np.mean(et.torque_Nm) - cyl * indicated_work(g, p, strokes=strokes) / L) < 1e-4 * swing
     # N identical cylinders with even firing repeat N times per cycle
     assert et.period_rad == pytest.approx(L / cyl, rel=1e-12)
     assert et.orders[0] == pytest.approx(2 * math.pi / (L / cyl), rel=1e-12)

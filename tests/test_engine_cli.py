@@ -109,7 +109,8 @@ def test_engine_out_writes_artefacts(cli, tmp_path):
         rows = list(csv.reader(f))
     assert rows[0][:3] == ["crank_angle_deg", "time_s", "torque_Nm"]
     tq = np.array([float(r[2]) for r in rows[1:]])
-    assert tq.size == 2880 and tq.mean() == pytest.approx(d["mean_torque_Nm"], rel=1e-12)
+    # the JSON mean is the exact N W_i/(4π); the sampled torque agrees to the grid's O(h²) ~4e-6
+    assert tq.size == 2880 and tq.mean() == pytest.approx(d["mean_torque_Nm"], rel=2e-5)
     t = np.array([float(r[1]) for r in rows[1:]])
     assert t[-1] + t[1] == pytest.approx(2 * 60 / 800)  # one cycle = two revolutions at 800 rpm [s]
     with open(out / "harmonics.csv") as f:

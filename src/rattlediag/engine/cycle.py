@@ -229,7 +229,8 @@ def indicated_work(geom: Geometry, params: CycleParams, *, strokes: int = 4) -> 
     geom : Geometry
         Cylinder geometry.
     params : CycleParams
-        Cycle parameters (scalars; n1, n2 > 1).
+        Cycle parameters (n1, n2 > 1); the pressures, λ_p, n1 and n2 may be
+        arrays, giving an array of works.
     strokes : {4, 2}
         Four-stroke (with the pumping loop) or two-stroke.
 
@@ -248,7 +249,8 @@ def indicated_work(geom: Geometry, params: CycleParams, *, strokes: int = 4) -> 
     w = pmax * (rho - 1.0) * Vc + (pmax * rho * Vc - p6 * Vmax) / (n2 - 1.0) - (p3 * Vc - pa * Vmax) / (n1 - 1.0)
     if strokes == 4:
         w += (pa - pr) * Vs
-    return float(w)
+    w = np.asarray(w, dtype=float)
+    return float(w) if w.ndim == 0 else w
 
 
 def dimensionless_diagram(geom: Geometry, psi, pressure_Pa, p4_Pa: float):

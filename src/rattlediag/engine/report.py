@@ -138,7 +138,8 @@ class EngineReport:
             return d
         cm = r.cycle_mean_torque_Nm
         dr = r.draws
-        d["mean_torque_Nm"] = float(r.torque_Nm.mean())
+        # exact mean over the cycles: Σ W_i / (cycles · cycle) (the inertia torque has zero mean)
+        d["mean_torque_Nm"] = float(dr.indicated_work_J.sum() / (r.cycles * r.cycle_rad))
         d["period_deg"] = float(math.degrees(r.cycle_rad))
         d["harmonics"] = self._listed(r.orders, r.amplitudes_Nm, r.phases_rad)
         d["torque_min_Nm"] = float(r.torque_Nm.min())

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..units import BAR, rpm_to_rad_s
-from .cycle import CycleParams, constant_pressure_end, cycle_length_rad
+from .cycle import CycleParams, constant_pressure_end, cycle_length_rad, indicated_work
 from .kinematics import Geometry
 from .torque import cylinder_inertia_torque, firing_angles_rad, grid
 
@@ -73,6 +73,8 @@ class CycleDraws:
         n1, n2, λ_p of each cylinder in each cycle.
     p_max_Pa, p6_Pa : ndarray
         Peak pressure p4 and end-of-expansion pressure p6 [Pa].
+    indicated_work_J : ndarray
+        Indicated work of each cylinder in each cycle, closed form [J].
     """
 
     n_compression: np.ndarray
@@ -80,6 +82,7 @@ class CycleDraws:
     pressure_rise_ratio: np.ndarray
     p_max_Pa: np.ndarray
     p6_Pa: np.ndarray
+    indicated_work_J: np.ndarray
 
 
 def draw_cycle_params(ecfg, n_cycles: int | None = None) -> CycleDraws:
@@ -142,7 +145,8 @@ def draw_cycle_params(ecfg, n_cycles: int | None = None) -> CycleDraws:
     high = np.minimum(var.exponent_max, n2_close)
     n2 = truncated_normal(rng, ecfg.n_expansion, var.n_expansion_sd, var.exponent_min, high, size)
     p6 = pmax * (rho / eps) ** n2
-    return CycleDraws(n1, n2, lam, pmax, p6)
+    w = indicated_work(Geometry.from_config(ecfg), CycleParams(pa, pr, lam, rho, n1, n2), strokes=ecfg.strokes)
+    return CycleDraws(n1, n2, lam, pmax, p6, np.asarray(w, dtype=float))
 
 
 def _cylinder_cycles_torque(psi, geom: Geometry, ecfg, n1, n2, pmax):

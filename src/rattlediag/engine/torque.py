@@ -140,7 +140,8 @@ class EngineTorque:
     pressure_Pa : ndarray, shape (n,)
         Pressure of cylinder 1 [Pa] on ``theta_rad``.
     mean_torque_Nm : float
-        Mean of the total torque [N m].
+        Mean of the total torque [N m]: exact for the model (N W_i / cycle, the
+        inertia torque has zero mean), the mean over the grid for a pressure trace.
     period_rad : float
         Period of the total torque [rad] (π for four identical cylinders).
     cycle_rad : float
@@ -151,6 +152,8 @@ class EngineTorque:
         :data:`HARMONIC_REL_THRESHOLD` of the largest, up to ``max_order``.
     fourier_terms : int
         Number L of terms of the truncated series (multiples of the fundamental 2π/period).
+    fourier_mean_Nm : float
+        T0 of the series: the mean of the sampled torque [N m] (the DFT coefficient).
     fourier_orders : ndarray, shape (L,)
         Orders of the series terms.
     fourier_rel_rms_error : float
@@ -181,6 +184,7 @@ class EngineTorque:
     amplitudes_Nm: np.ndarray
     phases_rad: np.ndarray
     fourier_terms: int
+    fourier_mean_Nm: float
     fourier_orders: np.ndarray
     fourier_amplitudes_Nm: np.ndarray
     fourier_phases_rad: np.ndarray
@@ -255,7 +259,7 @@ class EngineTorque:
             Torque of the series [N m]; for four identical cylinders the terms
             are the orders 2, 4, ..., 2L (``(N_e/2) l``).
         """
-        return fourier_eval(theta_rad, self.mean_torque_Nm, self.fourier_orders,
+        return fourier_eval(theta_rad, self.fourier_mean_Nm, self.fourier_orders,
                             self.fourier_amplitudes_Nm, self.fourier_phases_rad)
 
     def harmonics_list(self) -> list[dict]:
@@ -277,7 +281,7 @@ class EngineTorque:
             "include_inertia": bool(self.include_inertia),
             "source": self.source,
             "mean_torque_Nm": float(self.mean_torque_Nm),
-            "mean_gas_torque_Nm": float(np.mean(self.gas_torque_Nm)),
+            "mean_gas_torque_Nm": float(self.mean_torque_Nm - np.mean(self.inertia_torque_Nm)),
             "torque_min_Nm": float(np.min(self.torque_Nm)),
             "torque_max_Nm": float(np.max(self.torque_Nm)),
             "indicated_work_J_per_cylinder": float(self.indicated_work_J_per_cylinder),
@@ -403,11 +407,16 @@ def engine_torque(ecfg, *, speed_rpm: float | None = None) -> EngineTorque:
     mean, period, o, a, ph, fo, fa, fph, err = _analyse(
         theta, total, cycle, ecfg.fourier_terms, ecfg.harmonics_max_order, m0
     )
+    grid_mean = mean
+    if source == "model":
+        # exact mean of the continuous torque (the inertia torque has zero mean); the grid
+        # mean differs by O(h²) from the kinks at the corner points (~4e-6 relative at 0.25 deg)
+        mean = ecfg.cylinders * w_i / cycle
     return EngineTorque(
         theta_rad=theta, torque_Nm=total, gas_torque_Nm=gas, inertia_torque_Nm=inert,
         cylinder_torque_Nm=gas_c[0] + inert_c[0], pressure_Pa=p[0], mean_torque_Nm=mean,
         period_rad=period, cycle_rad=cycle, orders=o, amplitudes_Nm=a, phases_rad=ph,
-        fourier_terms=ecfg.fourier_terms, fourier_orders=fo, fourier_amplitudes_Nm=fa,
+        fourier_terms=ecfg.fourier_terms, fourier_mean_Nm=grid_mean, fourier_orders=fo, fourier_amplitudes_Nm=fa,
         fourier_phases_rad=fph, fourier_rel_rms_error=err, indicated_work_J_per_cylinder=w_i,
         p_max_Pa=pmax, speed_rpm=speed, cylinders=ecfg.cylinders, strokes=ecfg.strokes,
         firing_order=tuple(ecfg.firing_order), firing_angles_rad=phis,

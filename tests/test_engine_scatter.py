@@ -124,6 +124,10 @@ def test_mean_of_random_cycles_is_mean_indicated_work(scattered):
     ]
     # energy bookkeeping: mean torque = Σ W_i / (4π · cycles); 0.25 deg grid error ~4e-6 relative
     assert tq.mean() == pytest.approx(np.sum(w) / (4 * math.pi * e.variation.cycles), rel=2e-5)
+    np.testing.assert_allclose(d.indicated_work_J.ravel(), w, rtol=1e-13)
+    # the report's mean is that exact bookkeeping value
+    rep = engine_report(e).to_dict()
+    assert rep["mean_torque_Nm"] == pytest.approx(np.sum(w) / (4 * math.pi * e.variation.cycles), rel=1e-12)
 
 
 def test_random_cycles_show_half_orders(scattered):

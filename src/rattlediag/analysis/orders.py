@@ -158,19 +158,36 @@ def order_spectrum(
     return OrderSpectrum(orders=orders, amplitude=amp, map_rpm=mrpm, map_amplitude=maps, map_times_s=mt)
 
 
-def strongest_orders(spec: OrderSpectrum, *, step: float = 0.5, n: int = 8, max_order: float = 16.0) -> list[dict]:
-    """The ``n`` strongest orders on the grid ``step, 2 step, ...`` (peak within +-1 bin).
+def strongest_orders(
+    spec: OrderSpectrum, *, step: float = 0.5, n: int = 8, max_order: float = 16.0, min_prominence_db: float = 6.0
+) -> list[dict]:
+    """The ``n`` strongest order lines on the grid ``step, 2 step, ...``.
 
-    Returns a list of ``{order, level_dB}`` (level re 20 µPa for a pressure signal), strongest first.
+    An order counts as a line when its level (peak within +-1 bin) stands at least
+    ``min_prominence_db`` above the higher of the medians of its two neighbourhoods
+    (max(20 %, 0.75) orders either side, the line's own +-2 bins excluded), so a
+    broadband low-frequency slope is not taken for an order.
+
+    Returns
+    -------
+    list of dict
+        ``{order, level_dB, prominence_dB}`` (level re 20 µPa for a pressure signal), strongest first.
     """
     res = spec.orders[1] - spec.orders[0]
+    lv = spec.level_db()
     out = []
     for o in np.arange(step, max_order + 1e-9, step):
         k = int(round(o / res))
         if k + 1 >= spec.orders.size:
             break
-        a = float(np.max(spec.amplitude[max(k - 1, 0) : k + 2]))
-        out.append({"order": float(o), "level_dB": float(spec.level_db(np.array([a]))[0])})
+        peak = float(np.max(lv[max(k - 1, 0) : k + 2]))
+        half = max(0.2 * o, 0.75) / res
+        lo, hi = max(int(k - half), 0), min(int(k + half) + 1, lv.size)
+        left, right = lv[lo : max(k - 2, lo)], lv[min(k + 3, hi) : hi]
+        sides = [float(np.median(v)) for v in (left, right) if v.size]
+        floor = max(sides) if sides else peak
+        if peak - floor >= min_prominence_db:
+            out.append({"order": float(o), "level_dB": peak, "prominence_dB": peak - floor})
     out.sort(key=lambda d: -d["level_dB"])
     return out[:n]
 

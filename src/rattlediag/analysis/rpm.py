@@ -301,6 +301,8 @@ def estimate_rpm(
     max_rate_per_s: float = 0.6,
     grid_step: float = 0.003,
     max_frames: int = 40000,
+    floor_offset_db: float = 24.0,
+    smooth_frames: int = 5,
 ) -> RpmTrack:
     """Estimate the engine speed from the sound or vibration alone.
 
@@ -323,6 +325,12 @@ def estimate_rpm(
     max_rate_per_s : float
         Largest relative speed change per second the tracker follows freely (0.6 = 60 %/s);
         larger jumps are penalised.
+    floor_offset_db : float
+        The spectral floor is the running minimum of the dB spectrum (over one firing
+        frequency at ``min_rpm``), smoothed, plus this offset [dB]; 24 dB puts it a few dB
+        above the mean level of noise, so only lines standing out of the noise count.
+    smooth_frames : int
+        Median filter over this many frames applied to the refined track.
     grid_step : float
         Relative spacing of the candidate speeds (0.003 = 0.3 %); the result is refined
         between grid points by parabolic interpolation.
@@ -332,8 +340,11 @@ def estimate_rpm(
     Returns
     -------
     RpmTrack
-        ``source="estimated"``, with the comb score mapped to a 0..1 confidence
-        (``1/(1 + exp(-(s - 3 dB)/1.5 dB))``, s = mean tooth prominence in dB).
+        ``source="estimated"``, with the comb score s mapped to a 0..1 confidence
+        ``1/(1 + exp(-(s - 0.4)/0.15))``.  s is the weighted mean over the teeth of the
+        spectral prominence (amplitude over the local floor, minus 1, floored at 0) at the
+        tooth minus the mean at its two midpoints; on white noise the best path scores
+        about 0.1 (confidence 0.12), the ansys run-up about 0.6, clean idle orders 3 and more.
     """
     fo = firing_order(cylinders, strokes)
     if not (0 < min_rpm < max_rpm):
@@ -361,9 +372,11 @@ def estimate_rpm(
     freqs = np.fft.rfftfreq(n_fft, 1 / fs)
     nb = int(np.searchsorted(freqs, f_cap)) + 2
     W = _comb_matrix(freqs[:nb], cand, fo, n_teeth, f_cap)
-    from scipy.ndimage import uniform_filter1d
+    from scipy.ndimage import minimum_filter1d, uniform_filter1d
 
-    # local spectral floor: mean of the dB spectrum over about one firing-frequency width at min_rpm
+    # local spectral floor (whitening of the spectral tilt): the dB spectrum's running minimum over
+    # about one firing-frequency width at min_rpm, smoothed over the same width; it sits in the
+    # dips between order lines, so strong lines keep their height above it
     floor_bins = max(5, int(round(max(f_low, 10.0) / (freqs[1] - freqs[0]))) | 1)
     score = np.empty((fr.shape[0], cand.size))
     chunk = 128
@@ -371,8 +384,9 @@ def estimate_rpm(
         seg = fr[i : i + chunk] * w
         p = np.abs(np.fft.rfft(seg, n=n_fft, axis=1)[:, :nb]) ** 2
         pdb = 10.0 * np.log10(p + 1e-30 + 1e-12 * p.max(axis=1, keepdims=True))
-        floor = uniform_filter1d(pdb, floor_bins, axis=1, mode="nearest")
-        prom = np.maximum(10.0 ** ((pdb - floor) / 20.0) - 1.0, 0.0)
+        floor = uniform_filter1d(minimum_filter1d(pdb, floor_bins, axis=1, mode="nearest"), floor_bins, axis=1,
+                                 mode="nearest")
+        prom = np.maximum(10.0 ** ((pdb - floor - floor_offset_db) / 20.0) - 1.0, 0.0)
         score[i : i + chunk] = (W.T @ prom.T).T
     times = (np.arange(fr.shape[0]) * hop + n_win / 2) / fs
     step_per_frame = max(1, int(math.ceil(math.log1p(max_rate_per_s * hop_s) / math.log1p(grid_step))))
@@ -386,6 +400,10 @@ def estimate_rpm(
     delta = np.where(den < 0, 0.5 * (s0 - s2) / np.where(den < 0, den, -1.0), 0.0)
     delta = np.clip(delta, -0.5, 0.5)
     rpm = min_rpm * (1 + grid_step) ** (j + delta)
+    if rpm.size >= smooth_frames >= 3:
+        from scipy.ndimage import median_filter
+
+        rpm = median_filter(rpm, size=smooth_frames, mode="nearest")
     s_best = score[rows, path]
-    conf = 1.0 / (1.0 + np.exp(-(s_best - 3.0) / 1.5))
+    conf = 1.0 / (1.0 + np.exp(-(s_best - 0.4) / 0.15))
     return RpmTrack(times, rpm, conf, "estimated")

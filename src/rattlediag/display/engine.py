@@ -57,7 +57,7 @@ def plot_indicator_pv(report, *, ax=None):
             ax.annotate(str(i + 1), (x, y), textcoords="offset points", xytext=(4, 4), fontsize=8)
     ax.set_xlabel("cylinder volume V [L]")
     ax.set_ylabel("cylinder pressure p [bar]")
-    ax.set_title("Indicator diagram (points 1..7)")
+    ax.set_title("Indicator diagram (points 1..7)" if pts is not None else "Indicator diagram (pressure trace)")
     ax.grid(True, which="both", alpha=0.3)
     return ax
 

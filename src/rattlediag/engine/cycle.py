@@ -191,7 +191,7 @@ class IndicatorPoints:
         }
 
 
-def indicator_points(geom: Geometry, params: CycleParams) -> IndicatorPoints:
+def indicator_points(geom: Geometry, params: CycleParams, *, strokes: int = 4) -> IndicatorPoints:
     """Points 1..7 of the diagram (REFERENCE §4.2).
 
     Parameters
@@ -200,6 +200,9 @@ def indicator_points(geom: Geometry, params: CycleParams) -> IndicatorPoints:
         Cylinder geometry.
     params : CycleParams
         Cycle parameters (scalars).
+    strokes : {4, 2}
+        For a two-stroke there is no intake stroke: point 1 coincides with
+        point 2 (start of compression at BDC, p_a).
 
     Returns
     -------
@@ -214,9 +217,10 @@ def indicator_points(geom: Geometry, params: CycleParams) -> IndicatorPoints:
     p6 = p4 * (rho / eps) ** params.n_expansion
     psi5 = 2.0 * math.pi + constant_pressure_end(geom, rho)
     pi = math.pi
+    a1, v1 = (0.0, Vc) if strokes == 4 else (pi, Vmax)
     return IndicatorPoints(
-        angle_rad=(0.0, pi, 2 * pi, 2 * pi, psi5, 3 * pi, 3 * pi),
-        volume_m3=(Vc, Vmax, Vc, Vc, rho * Vc, Vmax, Vmax),
+        angle_rad=(a1, pi, 2 * pi, 2 * pi, psi5, 3 * pi, 3 * pi),
+        volume_m3=(v1, Vmax, Vc, Vc, rho * Vc, Vmax, Vmax),
         pressure_Pa=(pa, pa, p3, p4, p4, p6, pr),
     )
 

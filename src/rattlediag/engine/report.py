@@ -190,7 +190,7 @@ def engine_report(ecfg, *, speed_rpm: float | None = None) -> EngineReport:
     vol = geom.volume(psi4)
     points = None
     if nom.source == "model":
-        points = indicator_points(geom, CycleParams.from_config(ecfg))
+        points = indicator_points(geom, CycleParams.from_config(ecfg), strokes=ecfg.strokes)
     top = max(ecfg.harmonics_max_order, float(nom.fourier_orders[-1]) if nom.fourier_orders.size else 0.0)
     rnd = None
     if scatter_active(ecfg):

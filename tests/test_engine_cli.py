@@ -166,3 +166,16 @@ def test_sample_trace_is_a_valid_trace():
     tr = read_pressure_trace(SAMPLES / "measured_pressure_trace.csv")
     assert tr.theta_rad.size == 1440
     assert 50e5 < tr.pressure_Pa.max() < 62e5  # the model's 60.06 bar peak, rounded by the smoothing
+
+
+def test_engine_out_never_overwrites_the_input_trace(cli, tmp_path):
+    import shutil
+
+    shutil.copy(SAMPLES / "measured_pressure_trace.csv", tmp_path / "torque.csv")
+    before = (tmp_path / "torque.csv").read_bytes()
+    cfg = tmp_path / "c.toml"
+    cfg.write_text('[engine]\npressure_trace_csv = "torque.csv"\n')
+    r = cli("engine", cfg, "--out", tmp_path)
+    assert r.exit_code == 2
+    assert "is an input file; refusing to overwrite it" in r.stderr
+    assert (tmp_path / "torque.csv").read_bytes() == before

@@ -137,6 +137,8 @@ def test_engine_scatter_cli_half_orders(cli, tmp_path):
     assert (tmp_path / "o" / "random_torque.csv").is_file()
     again = cli("engine", cfg, "--json").json()
     assert again["harmonics"] == d["harmonics"]  # same seed, same result
+    fewer = cli("engine", cfg, "--json", "--cycles", "12").json()
+    assert fewer["scatter"]["cycles"] == 12
 
 
 @pytest.mark.parametrize(

@@ -12,7 +12,7 @@ from ._app import CONFIG_ARG_HELP, JSON_HELP, OUT_HELP, app, emit_json, load_con
 
 @app.command("engine")
 def engine_cmd(
-    config_file: Optional[Path] = typer.Argument(None, metavar="[CONFIG]", help=CONFIG_ARG_HELP),
+    config_file: Optional[Path] = typer.Argument(None, metavar="CONFIG", help=CONFIG_ARG_HELP),
     speed_rpm: Optional[float] = typer.Option(None, "--speed-rpm", help="Engine speed [rpm] (overrides engine.speed_rpm)."),
     fourier_terms: Optional[int] = typer.Option(
         None, "--fourier-terms", help="Terms of the Fourier series (overrides engine.fourier_terms)."

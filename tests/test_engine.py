@@ -412,3 +412,33 @@ def test_plots_label_axes_with_units(ref_engine):
     ax = D.plot_indicator_pv(rep)
     assert ax.get_xscale() == "log" and ax.get_yscale() == "log"
     plt.close(ax.figure)
+
+
+def test_harmonics_of_gaussian_pulses_against_closed_form():
+    """REFERENCE §4.2 check with Gaussian-pulse cylinder torques; the truth is the analytic transform.
+
+    A pulse A exp(-(θ-θ0)²/(2σ²)) repeated every 4π has the complex coefficients
+    c_m = (A σ sqrt(2π) / 4π) exp(-m² σ²/8) exp(-i m θ0/2) (σ << 4π, tails negligible).
+    """
+    A, sig = 100.0, 0.27
+    th = np.linspace(0, 4 * np.pi, 4096, endpoint=False)
+
+    def pulse(theta0, scale=1.0):
+        d = np.mod(th - theta0 + 2 * np.pi, 4 * np.pi) - 2 * np.pi  # wrapped distance on the 4π cycle
+        return scale * A * np.exp(-(d**2) / (2 * sig**2))
+
+    centres = 0.3 + np.pi * np.arange(4)
+    same = sum(pulse(c) for c in centres)
+    pert = sum(pulse(c, 1.05 if k == 1 else 1.0) for k, c in enumerate(centres))
+    cm = lambda m, th0, a=A: a * sig * np.sqrt(2 * np.pi) / (4 * np.pi) * np.exp(-(m**2) * sig**2 / 8) * np.exp(-1j * m * th0 / 2)  # noqa: E731,E501
+
+    _, orders, a_same, p_same = harmonics(same, 4 * np.pi)
+    _, _, a_pert, p_pert = harmonics(pert, 4 * np.pi)
+    # identical pulses: order 2 (m = 4) = 4 coherent pulses, half orders vanish
+    assert a_same[3] == pytest.approx(2 * abs(4 * cm(4, centres[0])), rel=1e-9)
+    assert p_same[3] == pytest.approx(np.angle(cm(4, centres[0]) * 1j), abs=1e-9)
+    assert np.max(a_same[[0, 1, 2]]) < 1e-9 * a_same.max()
+    # one pulse scaled by 1.05: half orders = 0.05 of one pulse's coefficient
+    for m in (1, 2, 3):
+        assert a_pert[m - 1] == pytest.approx(2 * abs(0.05 * cm(m, centres[1])), rel=1e-9), m
+        assert np.exp(1j * p_pert[m - 1]) == pytest.approx(np.exp(1j * np.angle(1j * cm(m, centres[1]))), abs=1e-9)

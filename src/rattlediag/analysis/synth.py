@@ -156,14 +156,20 @@ def engine_signal(
         order_amplitudes_Pa = {fo * l: a for l, a in zip(range(1, 5), (0.2, 0.1, 0.05, 0.03))}
     orders = dict(order_amplitudes_Pa)
     if misfire > 0:
-        # one cylinder in ``cylinders`` weaker by ``misfire``: a pulse train missing part of one pulse
-        # adds every half order k/2 with amplitude misfire/cylinders times the firing-order amplitude
-        a_f = orders.get(fo, 0.2)
+        # one cylinder's pulse weaker by ``misfire``: the deficit is one pulse per cycle, whose
+        # spectrum is the single-cylinder pulse spectrum c(o) = A_env(o)/N (A_env interpolates the
+        # firing-harmonic amplitudes), so every half order gets misfire*A_env(o)/N and the firing
+        # orders drop to (1 - misfire/N) A (REFERENCE §4.2: half orders proportional to the difference)
+        fire_o = np.array(sorted(o for o in orders if abs(o / fo - round(o / fo)) < 1e-9))
+        env_a = np.array([orders[o] for o in fire_o])
         step = 0.5 if strokes == 4 else 1.0  # the cycle spans 720 deg (four-stroke) or 360 deg
-        for k in range(1, int(4 * fo / step) + 1):
+        for k in range(1, int(round(fire_o[-1] / step)) + 1):
             o = k * step
+            a_env = float(np.exp(np.interp(o, fire_o, np.log(env_a))))
             if abs(o / fo - round(o / fo)) > 1e-9:
-                orders[o] = orders.get(o, 0.0) + a_f * misfire / cylinders
+                orders[o] = orders.get(o, 0.0) + a_env * misfire / cylinders
+            else:
+                orders[o] = orders[o] * (1 - misfire / cylinders)
     p = np.zeros(n)
     for o, a in orders.items():
         p += a * np.cos(o * theta + rng.uniform(0, 2 * math.pi))

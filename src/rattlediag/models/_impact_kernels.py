@@ -92,9 +92,15 @@ def flight(dt, z0, u0, a, n, s0, c0, invg):
     u = u0 - invg * dt
     for k in range(a.size):
         x = n[k] * dt
-        cm = cos_minus_1(x)
-        z -= a[k] * (s0[k] * cm + c0[k] * sin_minus_x(x))
-        u -= a[k] * n[k] * (c0[k] * cm - s0[k] * math.sin(x))
+        sx = math.sin(x)
+        if abs(x) < 0.5:
+            cm = cos_minus_1(x)
+            sm = sin_minus_x(x) if abs(x) < 0.1 else sx - x
+        else:
+            cm = math.cos(x) - 1.0
+            sm = sx - x
+        z -= a[k] * (s0[k] * cm + c0[k] * sm)
+        u -= a[k] * n[k] * (c0[k] * cm - s0[k] * sx)
     return z, u
 
 
@@ -110,38 +116,51 @@ def flight_accel(dt, a, n, s0, c0, invg):
 
 
 @njit(cache=True)
-def refine_crossing(lo, hi, target, sgn, z0, u0, a, n, s0, c0, invg, t0):
+def _quad_step(h, d, f):
+    """Smallest positive root of ``h + d x + f x^2 / 2`` (-1 if none)."""
+    if f == 0.0:
+        if d != 0.0 and -h / d > 0.0:
+            return -h / d
+        return -1.0
+    disc = d * d - 2.0 * f * h
+    if disc < 0.0:
+        return -1.0
+    q = -0.5 * (d + math.copysign(math.sqrt(disc), d))
+    if q == 0.0:
+        return -1.0
+    r1 = q / (0.5 * f)
+    r2 = h / q
+    best = -1.0
+    if r1 > 0.0:
+        best = r1
+    if r2 > 0.0 and (best < 0.0 or r2 < best):
+        best = r2
+    return best
+
+
+@njit(cache=True)
+def refine_crossing(lo, hi, zh, uh, target, sgn, z0, u0, a, n, s0, c0, invg, t0):
     """First crossing of ``zeta = target`` in ``(lo, hi]`` (times after the anchor).
 
     ``h(dt) = sgn (zeta(dt) - target)`` has ``h(lo) >= 0`` and ``h(hi) < 0`` and a
-    single crossing in between.  Safeguarded Newton from a quadratic Taylor guess
-    at ``lo``, bisection when Newton leaves the bracket.  Returns ``dt``.
+    (``zh``, ``uh``: gap and relative velocity at ``hi``, already known to the caller)
+    single crossing in between.  Safeguarded Newton from a quadratic Taylor guess,
+    bisection when Newton leaves the bracket.  Returns ``dt``.
     """
-    zl, ul = flight(lo, z0, u0, a, n, s0, c0, invg)
-    hl = sgn * (zl - target)
-    dl = sgn * ul
-    fl = sgn * flight_accel(lo, a, n, s0, c0, invg)
-    # quadratic guess hl + dl d + fl d^2 / 2 = 0, smallest positive root
-    x = 0.5 * (lo + hi)
-    if fl != 0.0:
-        disc = dl * dl - 2.0 * fl * hl
-        if disc >= 0.0:
-            sq = math.sqrt(disc)
-            # roots d = (-dl +- sq)/fl ; stable form
-            q = -0.5 * (dl + math.copysign(sq, dl))
-            r1 = q / (0.5 * fl) if q != 0.0 else -1.0
-            r2 = hl / q if q != 0.0 else -1.0
-            best = -1.0
-            if r1 > 0.0:
-                best = r1
-            if r2 > 0.0 and (best < 0.0 or r2 < best):
-                best = r2
-            if best > 0.0 and lo + best < hi:
-                x = lo + best
-    elif dl < 0.0:
-        d = -hl / dl
+    # quadratic Taylor guess: from the anchor for a flight that has just begun (chatter:
+    # the root is ~2 u/|f| away and nearly exact), else from the far end of the bracket
+    x = -1.0
+    if lo == 0.0:
+        zl, ul = flight(lo, z0, u0, a, n, s0, c0, invg)
+        d = _quad_step(sgn * (zl - target), sgn * ul, sgn * flight_accel(lo, a, n, s0, c0, invg))
         if d > 0.0 and lo + d < hi:
             x = lo + d
+    if x < 0.0:
+        d = _quad_step(sgn * (zh - target), -sgn * uh, sgn * flight_accel(hi, a, n, s0, c0, invg))
+        if d > 0.0 and hi - d > lo:
+            x = hi - d
+        else:
+            x = 0.5 * (lo + hi)
     for _ in range(200):
         zx, ux = flight(x, z0, u0, a, n, s0, c0, invg)
         hx = sgn * (zx - target)
@@ -155,11 +174,15 @@ def refine_crossing(lo, hi, target, sgn, z0, u0, a, n, s0, c0, invg, t0):
         if hi - lo <= tol:
             return hi
         dh = sgn * ux
-        xn = x - hx / dh if dh != 0.0 else 0.5 * (lo + hi)
+        if dh != 0.0:
+            step = hx / dh
+            if abs(step) <= tol:  # Newton has converged (to within an ulp of tau)
+                return hi if hx > 0.0 and x - step >= hi else x
+            xn = x - step
+        else:
+            xn = 0.5 * (lo + hi)
         if not (lo < xn < hi):
             xn = 0.5 * (lo + hi)
-        if abs(xn - x) <= tol:
-            return xn if xn > lo else hi
         x = xn
     return hi
 
@@ -182,13 +205,31 @@ def refine_turning(lo, hi, u0, a, n, s0, c0, invg, t0):
         if hi - lo <= tol:
             return 0.5 * (lo + hi)
         fx = flight_accel(x, a, n, s0, c0, invg)
-        xn = x - ux / fx if fx != 0.0 else 0.5 * (lo + hi)
+        if fx != 0.0:
+            step = ux / fx
+            if abs(step) <= tol:
+                return x
+            xn = x - step
+        else:
+            xn = 0.5 * (lo + hi)
         if not (lo < xn < hi):
             xn = 0.5 * (lo + hi)
-        if abs(xn - x) <= tol:
-            return xn
         x = xn
     return 0.5 * (lo + hi)
+
+
+@njit(cache=True)
+def _tangent_meet(da, za, ua, db, zb, ub):
+    """Value where the tangents of the gap at both ends of a piece intersect.
+
+    A convex gap is never below it, a concave one never above it: a cheap
+    certificate that the extremum inside the piece cannot reach a flank.
+    """
+    den = ua - ub
+    if den == 0.0:
+        return za
+    t = (zb - ub * db - za + ua * da) / den
+    return za + ua * (t - da)
 
 
 # --------------------------------------------------------------------------- #
@@ -432,7 +473,9 @@ def run_events(
             zb, ub = flight(db, z0, u0, a, n, s0, c0, invg)
             kind = 0
             lo = 0.0
-            hi = 0.0
+            hi = db
+            zh = zb
+            uh = ub
             if signs[i] > 0:  # convex: drive flank first, back flank only at the end point
                 if ua < 0.0:
                     if ub <= 0.0:
@@ -440,13 +483,17 @@ def run_events(
                             kind = KIND_IMPACT_DRIVE
                             lo = da
                             hi = db
-                    else:
+                    elif _tangent_meet(da, za, ua, db, zb, ub) <= 0.0:
+                        # the convex gap lies above both end tangents; only if they meet
+                        # below the flank can the minimum reach it: locate the minimum
                         dm = refine_turning(da, db, u0, a, n, s0, c0, invg, t0)
                         zm, _ = flight(dm, z0, u0, a, n, s0, c0, invg)
                         if zm < 0.0:
                             kind = KIND_IMPACT_DRIVE
                             lo = da
                             hi = dm
+                            zh = zm
+                            uh = 0.0
                 if kind == 0 and zb > eta:
                     kind = KIND_IMPACT_BACK
                     lo = da
@@ -458,22 +505,25 @@ def run_events(
                             kind = KIND_IMPACT_BACK
                             lo = da
                             hi = db
-                    else:
+                    elif _tangent_meet(da, za, ua, db, zb, ub) >= eta:
+                        # the concave gap lies below both end tangents
                         dm = refine_turning(da, db, u0, a, n, s0, c0, invg, t0)
                         zm, _ = flight(dm, z0, u0, a, n, s0, c0, invg)
                         if zm > eta:
                             kind = KIND_IMPACT_BACK
                             lo = da
                             hi = dm
+                            zh = zm
+                            uh = 0.0
                 if kind == 0 and zb < 0.0:
                     kind = KIND_IMPACT_DRIVE
                     lo = da
                     hi = db
             if kind != 0:
                 if kind == KIND_IMPACT_DRIVE:
-                    ds = refine_crossing(lo, hi, 0.0, 1.0, z0, u0, a, n, s0, c0, invg, t0)
+                    ds = refine_crossing(lo, hi, zh, uh, 0.0, 1.0, z0, u0, a, n, s0, c0, invg, t0)
                 else:
-                    ds = refine_crossing(lo, hi, eta, -1.0, z0, u0, a, n, s0, c0, invg, t0)
+                    ds = refine_crossing(lo, hi, zh, uh, eta, -1.0, z0, u0, a, n, s0, c0, invg, t0)
                 _, um = flight(ds, z0, u0, a, n, s0, c0, invg)
                 up = -e * um
                 tn = t0 + ds

@@ -71,6 +71,15 @@ def test_dx_dtheta_identity_and_derivatives():
     np.testing.assert_allclose(d2, (x(th + h) - 2 * x(th) + x(th - h)) / h**2, atol=1e-5)
 
 
+def test_angle_of_travel_inverts_travel(ref_engine):
+    g = Geometry.from_config(ref_engine)
+    th = np.linspace(0.0, math.pi, 181)
+    back = [g.angle_of_travel(float(x)) for x in g.travel(th)]
+    np.testing.assert_allclose(back, th, atol=1e-7)  # rad; acos near 0 and π loses half the digits
+    # mid-stroke, where acos is well conditioned, to rounding
+    np.testing.assert_allclose(back[30:150], th[30:150], atol=1e-12)
+
+
 def test_geometry_volumes(ref_engine):
     g = Geometry.from_config(ref_engine)
     assert g.swept_volume_m3 == pytest.approx(0.6249e-3, rel=1e-4)  # §4.2: V_s = 0.6249 L

@@ -98,8 +98,9 @@ def piston_travel_d2(theta, *, crank_radius_m: float, rod_ratio: float):
     th = np.asarray(theta, dtype=float)
     lam = rod_ratio
     s, c = np.sin(th), np.cos(th)
-    q = 1.0 - lam * lam * s * s
-    return crank_radius_m * (c + lam * (c * c - s * s + lam * lam * s**4) / q**1.5)
+    s2 = s * s
+    q = 1.0 - lam * lam * s2
+    return crank_radius_m * (c + lam * (c * c - s2 + lam * lam * s2 * s2) / (q * np.sqrt(q)))
 
 
 @dataclass(frozen=True)
@@ -172,12 +173,17 @@ class Geometry:
         return self.piston_area_m2 * self.travel_d1(theta)
 
     def angle_of_travel(self, x_m: float) -> float:
-        """Crank angle in [0, π] after TDC [rad] at which the travel equals ``x_m`` [m]."""
-        from scipy.optimize import brentq
+        """Crank angle in [0, π] after TDC [rad] at which the travel equals ``x_m`` [m].
 
+        Closed form: with a = x/R − 1, ``cos θ = (λ(1 + a²) − 2a) / (2(1 − λa))``
+        (the travel equation solved for cos θ).
+        """
         x_m = float(x_m)
         if x_m <= 0.0:
             return 0.0
         if x_m >= self.stroke_m:
             return math.pi
-        return float(brentq(lambda th: float(self.travel(th)) - x_m, 0.0, math.pi, xtol=1e-15, rtol=1e-15))
+        lam = self.rod_ratio
+        a = x_m / self.crank_radius_m - 1.0
+        c = (lam * (1.0 + a * a) - 2.0 * a) / (2.0 * (1.0 - lam * a))
+        return math.acos(min(1.0, max(-1.0, c)))

@@ -23,7 +23,7 @@ import numpy as np
 
 from ..units import BAR, rpm_to_rad_s
 from .cycle import CycleParams, cycle_length_rad, indicated_work, indicator_points, indicator_pressure
-from .fourier import fourier_eval, harmonics, truncation_error
+from .fourier import fourier_eval, fundamental_index, harmonics, truncation_error
 from .kinematics import Geometry
 
 __all__ = [
@@ -317,8 +317,17 @@ def _period_index(total_fn, theta, torque, cycle, max_m: int) -> int:
     swing = float(np.max(np.abs(torque - torque.mean())))
     if swing == 0.0:
         return max_m
+
+    def repeats(m: int) -> bool:
+        return bool(np.max(np.abs(total_fn(theta + cycle / m) - torque)) <= 1e-9 * swing)
+
+    # candidate from the spectrum (cheap), confirmed by the exact shift test
+    _, _, amp, _ = harmonics(torque, cycle)
+    m_fft = fundamental_index(amp, rel_threshold=1e-7)
+    if 1 < m_fft <= max_m and repeats(m_fft) and not any(repeats(k) for k in range(2 * m_fft, max_m + 1, m_fft)):
+        return m_fft
     for m in range(max_m, 1, -1):
-        if np.max(np.abs(total_fn(theta + cycle / m) - torque)) <= 1e-9 * swing:
+        if repeats(m):
             return m
     return 1
 

@@ -378,9 +378,9 @@ class DrivelineConfig(_Section):
     duration_s: float = param(2.0, doc="simulated time after the transient [s]", gt=0, le=3600)
     transient_s: float = param(1.0, doc="simulated and discarded before results [s]", ge=0, le=3600)
     sample_rate_Hz: float = param(20000.0, doc="rate of the returned histories [Hz]", gt=0, le=1e6)
-    rtol: float = param(1e-8, doc="relative tolerance of the integrator", gt=0, lt=1)
+    rtol: float = param(1e-7, doc="relative tolerance of the integrator", gt=0, lt=1)
     governor_bandwidth_Hz: float = param(
-        0.2, doc="bandwidth of the idle-speed governor holding the mean engine speed (0 = off) [Hz]", ge=0, le=5
+        1.0, doc="bandwidth of the idle-speed governor holding the mean engine speed (0 = off) [Hz]", ge=0, le=5
     )
     impact_speed_min_m_s: float = param(
         1.0e-4, doc="contacts entered slower than this are not counted as impacts [m/s]", ge=0
@@ -500,6 +500,9 @@ class CalibrationConfig(_Section):
         "physical", doc="'physical' (radiation model) or 'fitted' (from rattlediag calibrate)",
         choices=("physical", "fitted"),
     )
+    fitted_from: str = param("", doc="stand data the fitted constants came from (information only)")
+    fit_points: int = param(0, doc="operating points used by the fit (information only)", ge=0)
+    fit_rms_residual_dB: float = param(0.0, doc="RMS residual of the fit [dB] (information only)", ge=0)
 
 
 @_dc

@@ -12,12 +12,13 @@ State vector ``y`` (``G`` loose gears, ``nq = 3 + G``)::
                      (flywheel, clutch hub, input gear, loose gears)
     y[nq:2nq]        vibratory speeds [rad/s]
     y[2nq]           governor filter state (low-passed flywheel speed) [rad/s]
-    y[2nq+1]         work done on the flywheel by the net engine torque and the governor [J]
-    y[2nq+2]         energy dissipated (clutch, shaft, drags, mesh damping) [J]
-    y[2nq+3+2g]      integral of the mesh force of gear g [N s]
-    y[2nq+4+2g]      energy dissipated in the mesh damper of gear g [J]
+    y[2nq+1]         governor integral torque [N m]
+    y[2nq+2]         work done on the flywheel by the net engine torque and the governor [J]
+    y[2nq+3]         energy dissipated (clutch, shaft, drags, mesh damping) [J]
+    y[2nq+4+2g]      integral of the mesh force of gear g [N s]
+    y[2nq+5+2g]      energy dissipated in the mesh damper of gear g [J]
 
-Only ``y[0:2nq+1]`` enter the error norm; the accumulators are integrated along.
+Only ``y[0:2nq+2]`` enter the error norm; the accumulators are integrated along.
 
 Discrete modes ``modes`` (int64): ``modes[0]`` clutch stage (-1, 0, +1), then per
 gear ``modes[1+g]`` contact (+1 drive flank, 0 separated, -1 back flank) and
@@ -67,7 +68,8 @@ P_HMAX = 26  # largest step [s]
 P_STALL = 27  # abort when |phi1'| exceeds this [rad/s]
 P_THETA0 = 28  # crank angle at t = 0 [rad]
 P_VDRAG = 29  # regularisation speed of the constant drag sign [rad/s]
-N_P = 30
+P_PPHASE = 30  # phase of the prescribed motion at t = 0 [rad]
+N_P = 31
 
 G_R3 = 0  # base radius of the driver gear [m]
 G_R4 = 1  # base radius of the loose gear [m]
@@ -203,8 +205,8 @@ def dead_zone(x, mode, b):
 def _presc(t, p):
     a = p[P_PAMP]
     w = p[P_POMG]
-    s = math.sin(w * t)
-    c = math.cos(w * t)
+    s = math.sin(w * t + p[P_PPHASE])
+    c = math.cos(w * t + p[P_PPHASE])
     return a * s, a * w * c, -a * w * w * s
 
 
@@ -273,8 +275,8 @@ def rhs(t, y, modes, p, gp, table, pit, dy, aux):
         dy[nq + 3 + g] = ((r4 + dxer) * wf - td4) / gp[g, G_I4]
         mesh_t3 += r3 * wf
         diss += td4 * w4abs + dmesh
-        dy[2 * nq + 3 + 2 * g] = wf
-        dy[2 * nq + 4 + 2 * g] = dmesh
+        dy[2 * nq + 4 + 2 * g] = wf
+        dy[2 * nq + 5 + 2 * g] = dmesh
         aux[3 * g] = x
         aux[3 * g + 1] = wf
         aux[3 * g + 2] = xd
@@ -287,11 +289,12 @@ def rhs(t, y, modes, p, gp, table, pit, dy, aux):
         dy[nq + 2] = 0.0
         dy[2 * nq] = 0.0
         dy[2 * nq + 1] = 0.0
-        dy[2 * nq + 2] = diss
+        dy[2 * nq + 2] = 0.0
+        dy[2 * nq + 3] = diss
         return
     # net engine torque (mean replaced by the load) and governor
     te = table_value(table, p[P_TPER], p[P_THETA0] + om * t + ph1)
-    tin = p[P_TLOAD] + p[P_TSCALE] * (te - p[P_TMEAN]) - p[P_GKI] * ph1 - p[P_GKP] * y[2 * nq]
+    tin = p[P_TLOAD] + p[P_TSCALE] * (te - p[P_TMEAN]) + y[2 * nq + 1] - p[P_GKP] * y[2 * nq]
     dy[0] = w1
     dy[1] = w2
     dy[2] = w3
@@ -299,8 +302,9 @@ def rhs(t, y, modes, p, gp, table, pit, dy, aux):
     dy[nq + 1] = (tc - ts) / p[P_I2]
     dy[nq + 2] = (ts - td3 - mesh_t3) / p[P_I3]
     dy[2 * nq] = (w1 - y[2 * nq]) / p[P_GTAU]
-    dy[2 * nq + 1] = tin * (om + w1)
-    dy[2 * nq + 2] = diss
+    dy[2 * nq + 1] = -p[P_GKI] * w1
+    dy[2 * nq + 2] = tin * (om + w1)
+    dy[2 * nq + 3] = diss
     _ = theta3
 
 
@@ -464,8 +468,8 @@ def _apply_event(i, t, y, modes, bnext, p, gp, pit, aux, acc, E_t, E_kind, E_gea
         E_gear[ne] = g
         E_v[ne] = v
         E_crank[ne] = p[P_THETA0] + p[P_OMEGA] * t + y[0]
-        E_imp[ne] = y[2 * nq + 3 + 2 * g]
-        E_dis[ne] = y[2 * nq + 4 + 2 * g]
+        E_imp[ne] = y[2 * nq + 4 + 2 * g]
+        E_dis[ne] = y[2 * nq + 5 + 2 * g]
     return ne + 1
 
 
@@ -491,7 +495,7 @@ def integrate(
     n = y.size
     G = gp.shape[0]
     nq = 3 + G
-    ndyn = 2 * nq + 1
+    ndyn = 2 * nq + 2
     nev = 2 + 3 * G
     K = np.empty((7, n))
     ytmp = np.empty(n)
@@ -516,6 +520,9 @@ def integrate(
             break
         if ne >= E_t.size - 4:
             status = ST_EVENTS_FULL
+            break
+        if t_end - t <= 1e-13 * max(1.0, abs(t)):
+            t = t_end  # within rounding of the end (e.g. an event just before it)
             break
         if h > hmax:
             h = hmax

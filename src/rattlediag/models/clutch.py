@@ -16,10 +16,12 @@ The dry friction of each stage is regularised: ``H sgn(phi')`` is replaced by
 ``H tanh(phi'/v0)``.  Sticking is then a creep at ``|phi'| < v0`` with a steep
 viscous slope ``H/v0`` instead of a set-valued force, so the state space needs no
 stick/slip switching logic.  The tolerance is the velocity ``v0``
-(``clutch.smoothing_velocity_rad_per_s``, default 0.1 rad/s, about 1 % of the
+(``clutch.smoothing_velocity_rad_per_s``, default 0.01 rad/s, about 0.1 % of the
 twist-rate amplitude at idle); the test ``test_clutch_regularisation_does_not_change_results``
-shows that dividing ``v0`` by 4 changes the impact rate, the rattle power and the
-hub acceleration by less than the stated tolerances.
+shows that dividing ``v0`` by 4 changes the rattle power by less than 1 %, the hub
+acceleration by less than 0.5 % and the count of the rattling impacts by less than 3 %.
+The steep slope costs little: the integrator's step count grows by about 2 % from
+v0 = 0.1 to 0.004 rad/s.
 """
 
 from __future__ import annotations

@@ -22,11 +22,13 @@ Governed idle
     nominal speed reduced to the crank (the rest of the indicated torque covers the
     engine's own friction).  So ``T_net = T_load + s (T_e(theta1) - mean T_e)``, with
     ``T_e`` the engine model's torque at the actual crank angle and ``s`` a scale
-    (1 by default).  A weak PI governor ``T_gov = k_i phi1 + k_p w_f`` (``w_f`` the
-    flywheel speed low-passed at 10 times the bandwidth, critically damped loop of
-    ``driveline.governor_bandwidth_Hz``, 0.2 Hz by default) removes the residual
-    drift from the impact losses; at the firing frequency its torque is below 0.1 % of
-    the engine torque.
+    (1 by default).  A PI governor on the flywheel speed,
+    ``T_gov = -k_i int(phi1') dt - k_p w_f`` (``w_f`` the flywheel speed low-passed at
+    three times the bandwidth; the loop is critically damped with
+    ``driveline.governor_bandwidth_Hz``, 1 Hz by default) supplies what the mean load
+    leaves out, chiefly the vibratory dissipation of the clutch hysteresis and the
+    impacts, so the mean speed is held; at the firing frequency its torque is about
+    1 % of the engine torque.
 
 Integration
     Dormand-Prince 5(4) with error control and 4th-order dense output, compiled with
@@ -48,10 +50,11 @@ Results
     ``events[g].extra`` (``contact_impulse_N_s``, ``contact_dissipation_J``) and the
     tests compare the two.
     Regime (flank-based, per gear): ``no_impact`` without impacts; ``double_sided``
-    if a back-flank impact reaches 1 % of the fastest impact speed, else
-    ``single_sided``; ``irregular`` if the impact pattern has no period of at most 16
-    firing cycles within a phase tolerance of 0.02 rad (of the firing cycle) and a
-    speed tolerance of 3 % (impacts slower than 1 % of the fastest ignored).
+    if a back-flank impact reaches 2 % of the fastest impact speed, else
+    ``single_sided``; ``irregular`` if the impact pattern in the second half of the
+    recorded window has no period of at most 16 firing cycles within a phase
+    tolerance of 0.02 rad (of the firing cycle, about 1/300 of it) and a speed
+    tolerance of 3 % (impacts slower than 2 % of the fastest, chatter tails, ignored).
 """
 
 from __future__ import annotations
@@ -86,7 +89,7 @@ DOF_BASE = ("flywheel", "hub", "input_gear")
 # regime tolerances (documented in the module docstring)
 _PHASE_TOL_RAD = 0.02
 _SPEED_RTOL = 0.03
-_SPEED_FLOOR = 0.01
+_SPEED_FLOOR = 0.02
 _MAX_PERIOD = 16
 
 
@@ -121,6 +124,7 @@ class DrivelineSystem:
     rtol: float
     atol: np.ndarray
     excitation: str
+    initial_separation_m_s: float = 0.0
 
     @property
     def n_gears(self) -> int:
@@ -198,10 +202,13 @@ def build_system(
     torque_scale : float
         Multiplier of the fluctuating part of the engine torque.
     prescribed_input : dict, optional
-        ``{"amplitude_m": X1, "frequency_Hz": f}``: the input gear moves as
-        ``r3 phi3 = X1 sin(2 pi f t)`` (line of action of the selected gear's driver),
-        the flywheel, clutch and hub are not simulated, and every loose gear is driven
-        by that motion (infinitely heavy driver).
+        ``{"amplitude_m": X1, "frequency_Hz": f}``, optionally ``"phase_rad"`` (phi0)
+        and ``"separation_speed_m_s"``: the input gear moves as
+        ``r3 phi3 = X1 sin(2 pi f t + phi0)`` (line of action of the selected gear's
+        driver), the flywheel, clutch and hub are not simulated, and every loose gear
+        is driven by that motion (infinitely heavy driver).  With a separation speed
+        the loose gears start at t = 0 just off the drive flank, moving away from it
+        at that relative speed (to start on a known orbit of the impact model).
 
     Raises
     ------
@@ -242,6 +249,7 @@ def build_system(
     pit = np.zeros((G, maxz))
     names, rest, me, tc, m2, r2 = [], [], [], [], [], []
     presc = prescribed_input is not None
+    init_sep = 0.0
     load = d.input_drag_torque_Nm + d.input_drag_coefficient_Nm_s_per_rad * omega
     i_tot = d.flywheel_inertia_kg_m2 + d.hub_inertia_kg_m2 + d.input_gear_inertia_kg_m2
     for gi, g in enumerate(cfg.loose_gears):
@@ -312,7 +320,7 @@ def build_system(
     wg = 2.0 * math.pi * d.governor_bandwidth_Hz
     p[K.P_GKI] = i_tot * wg * wg
     p[K.P_GKP] = 2.0 * i_tot * wg
-    p[K.P_GTAU] = 1.0 / (10.0 * wg) if wg > 0 else 1.0
+    p[K.P_GTAU] = 1.0 / (3.0 * wg) if wg > 0 else 1.0
     p[K.P_TPER] = period
     p[K.P_TSCALE] = float(torque_scale)
     p[K.P_HMAX] = 2.0 * math.pi / w_fire / 20.0
@@ -327,6 +335,11 @@ def build_system(
         p[K.P_PRESC] = 1.0
         p[K.P_PAMP] = x1 / gp[sel, K.G_R3]
         p[K.P_POMG] = 2.0 * math.pi * f
+        p[K.P_PPHASE] = float(prescribed_input.get("phase_rad", 0.0))
+        v_sep = float(prescribed_input.get("separation_speed_m_s", 0.0))
+        if not (math.isfinite(v_sep) and v_sep >= 0):
+            raise ParameterError(f"prescribed_input separation_speed_m_s={v_sep} must be >= 0")
+        init_sep = v_sep
         p[K.P_HMAX] = 1.0 / f / 40.0
         p[K.P_STALL] = math.inf
     # absolute tolerances scaled to the backlash
@@ -334,14 +347,16 @@ def build_system(
     b_min = float(np.min(gp[:, K.G_B]))
     r_max = float(np.max(gp[:, K.G_R4]))
     nq = 3 + G
-    atol = np.empty(2 * nq + 1)
+    atol = np.empty(2 * nq + 2)
     atol[:nq] = rtol * b_min / r_max
     atol[nq:] = rtol * b_min * w_fire / r_max
+    atol[2 * nq + 1] = rtol * 1.0  # governor torque [N m]
     return DrivelineSystem(
         p=p, gp=gp, pit=pit, table=table, gear_names=tuple(names), speed_rpm=n_rpm, omega_rad_s=omega,
         firing_rad_s=w_fire, cycle_rad=cycle, restitution=np.array(rest), effective_mass_kg=np.array(me),
         contact_time_s=np.array(tc), loose_mass_kg=np.array(m2), drag_force_N=np.array(r2),
         selected=int(cfg.impact.gear), rtol=rtol, atol=atol, excitation=d.excitation,
+        initial_separation_m_s=init_sep,
     )
 
 
@@ -372,7 +387,8 @@ class DrivelineResult:
         Backlash of each gear on the line of action [m].
     events : tuple of ImpactEvents
         Impacts per loose gear (``extra``: ``crank_angle_deg``, ``contact_impulse_N_s``,
-        ``contact_dissipation_J``, ``contact_duration_s``).
+        ``contact_dissipation_J``, ``contact_duration_s``, ``contact_complete``: False
+        when the run ended during the contact).
     regime : str
         Regime of the selected gear (``impact.gear``).
     gear_regimes : tuple of str
@@ -559,7 +575,7 @@ def _initial_state(sysm: DrivelineSystem):
 
     p, gp, G = sysm.p, sysm.gp, sysm.n_gears
     nq = 3 + G
-    n = 2 * nq + 3 + 2 * G
+    n = 2 * nq + 4 + 2 * G
     y = np.zeros(n)
     modes = np.zeros(1 + 2 * G, dtype=np.int64)
     bnext = np.zeros(G)
@@ -603,11 +619,20 @@ def _initial_state(sysm: DrivelineSystem):
         else:
             x = 0.0
             modes[1 + g] = 1
+        w3 = 0.0
+        v_sep = 0.0
+        if presc:
+            ph3, w3, _a = K._presc(0.0, p)
+            if sysm.initial_separation_m_s > 0 and b > 0:
+                x = -1e-9 * b
+                modes[1 + g] = 0
+                v_sep = sysm.initial_separation_m_s
         ph4 = 0.0
         for _ in range(3):  # x_er depends (weakly) on phi4
             xer, _d = K.pitch_error(sysm.pit[g], int(gp[g, K.G_NPITCH]), gp[g, K.G_Z4], ph4)
             ph4 = (r3 * ph3 - xer - x) / r4
         y[3 + g] = ph4
+        y[nq + 3 + g] = (r3 * w3 + v_sep) / r4
         if b <= 0:
             modes[1 + g] = 1
     y[2 * nq] = 0.0
@@ -765,6 +790,7 @@ def simulate_system(
         dur = np.empty(n_i)
         cimp = np.empty(n_i)
         cdis = np.empty(n_i)
+        done = np.ones(n_i, dtype=bool)
         for j, i in enumerate(idx):
             # the episode ends at the next event of this gear (an exit), else at the end
             if i + 1 < tg.size:
@@ -773,8 +799,9 @@ def simulate_system(
                 cdis[j] = dg[i + 1] - dg[i]
             else:
                 dur[j] = t_end - tg[i]
-                cimp[j] = y[2 * nq + 3 + 2 * g] - ig[i]
-                cdis[j] = y[2 * nq + 4 + 2 * g] - dg[i]
+                cimp[j] = y[2 * nq + 4 + 2 * g] - ig[i]
+                cdis[j] = y[2 * nq + 5 + 2 * g] - dg[i]
+                done[j] = False
         e_r = sysm.restitution[g]
         m_e = sysm.effective_mass_kg[g]
         v = vg[idx]
@@ -789,6 +816,7 @@ def simulate_system(
             "firing_cycle": np.floor(crank / crank_fire).astype(int),
             "firing_phase_rad": np.mod(crank, crank_fire) * (w_fire / om),
             "contact_impulse_N_s": cimp, "contact_dissipation_J": cdis, "contact_duration_s": dur,
+            "contact_complete": done,
             "gear": g,
         }
         kmean = float((1 - gp[g, K.G_FHI]) * gp[g, K.G_KLO] + gp[g, K.G_FHI] * gp[g, K.G_KHI])
@@ -802,13 +830,16 @@ def simulate_system(
             regimes.append("no_impact")
             periods.append(None)
         else:
+            # the period is sought in the second half of the window (steady state)
             fc = extra["firing_cycle"]
-            inwin = (fc >= c_first) & (fc < c_first + n_cyc)
+            n_half = n_cyc // 2 if n_cyc >= 8 else n_cyc
+            c_half = c_first + n_cyc - n_half
+            inwin = (fc >= c_half) & (fc < c_half + n_half)
             per = detect_period(
-                fc[inwin], extra["firing_phase_rad"][inwin], flank[inwin], v[inwin], n_cyc,
-                first_cycle=c_first, max_period=_MAX_PERIOD, phase_tol=_PHASE_TOL_RAD,
+                fc[inwin], extra["firing_phase_rad"][inwin], flank[inwin], v[inwin], n_half,
+                first_cycle=c_half, max_period=_MAX_PERIOD, phase_tol=_PHASE_TOL_RAD,
                 speed_rtol=_SPEED_RTOL, speed_floor=_SPEED_FLOOR,
-            ) if n_cyc >= 2 else None
+            ) if n_half >= 2 else None
             strong = v >= _SPEED_FLOOR * v.max()
             regimes.append(classify_regime(flank[strong], per))
             periods.append(per)
@@ -824,8 +855,8 @@ def simulate_system(
     groups = _groups(sysm, sel, H_a[2], sample_rate_Hz)
     # ---- energy over the recorded window
     e_end = _energy_stored(sysm, y, modes, t)
-    w_in = float(y[2 * nq + 1] - y_rec0[2 * nq + 1])
-    diss = float(y[2 * nq + 2] - y_rec0[2 * nq + 2])
+    w_in = float(y[2 * nq + 2] - y_rec0[2 * nq + 2])
+    diss = float(y[2 * nq + 3] - y_rec0[2 * nq + 3])
     w_sw = float(acc[0] - acc_rec0[0])
     stored = float(e_end - e_rec0)
     energy = {
@@ -848,8 +879,9 @@ def simulate_system(
 def _groups(sysm: DrivelineSystem, g: int, acc3: np.ndarray, fs: float) -> dict:
     """Gamma_eff, eta, C_M, C_s of gear ``g`` from the input gear's acceleration history.
 
-    ``a1 = r3 phi3''`` low-passed at 6 times the firing frequency (FFT, bins above
-    zeroed) so that the reaction of the impacts themselves is left out;
+    ``a1 = r3 phi3''`` low-passed at 6 times the firing frequency (4th-order
+    Butterworth, zero phase, one firing period trimmed at both ends) so that the
+    ringing of the impacts themselves is left out;
     ``Gamma = m2 max(-a1) / R2``, ``X1 = Gamma R2 / (m2 omega^2)``, ``eta = b / X1``.
     """
     from . import _driveline_kernels as K
@@ -857,12 +889,16 @@ def _groups(sysm: DrivelineSystem, g: int, acc3: np.ndarray, fs: float) -> dict:
     r3 = sysm.gp[g, K.G_R3]
     a1 = r3 * np.asarray(acc3, float)
     w = sysm.firing_rad_s
-    if a1.size >= 8:
-        spec = np.fft.rfft(a1 - a1.mean())
-        f = np.fft.rfftfreq(a1.size, 1.0 / fs)
-        spec[f > 6.0 * w / (2.0 * math.pi)] = 0.0
-        a1f = np.fft.irfft(spec, a1.size)
+    f_cut = 6.0 * w / (2.0 * math.pi)
+    n_per = int(round(fs * 2.0 * math.pi / w))
+    if a1.size > 4 * n_per and f_cut < 0.45 * fs:
+        from scipy.signal import butter, sosfiltfilt
+
+        sos = butter(4, f_cut, btype="low", fs=fs, output="sos")
+        a1f = sosfiltfilt(sos, a1)[n_per:-n_per]  # one firing period trimmed at each end
         amax = float(np.max(-a1f))
+    elif a1.size:
+        amax = float(np.max(-a1))
     else:
         amax = 0.0
     m2 = float(sysm.loose_mass_kg[g])
@@ -887,13 +923,15 @@ def _cm_cs(gamma: float, eta: float):
         from .impact import cm_cs_from  # engineer I's converter
     except ImportError:
         cm_cs_from = None
-    if cm_cs_from is not None:
+    if cm_cs_from is not None and gamma * eta > 0 and math.isfinite(gamma * eta):
         try:
             cm, cs = cm_cs_from(gamma, eta, convention="B-i")
             return float(cm), float(cs)
         except Exception:  # pragma: no cover - fall back to the project convention
             pass
     # project convention B-(i): C_M = 1/(Gamma eta), C_s = eta (REFERENCE §1.4)
+    if not gamma * eta > 0:
+        return math.inf, eta
     return 1.0 / (gamma * eta), eta
 
 

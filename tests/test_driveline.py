@@ -1,0 +1,425 @@
+"""Driveline model (REFERENCE §3): physics against closed forms, limits and conservation laws.
+
+Oracles used here come from REFERENCE.md, never from this model's own output:
+- §3.3 two-inertia clutch mode 5.157 Hz (k = 10 N m/rad) and 51.572 Hz (k = 1000);
+- §3.2 contact ratio 1.6352 for m = 2 mm, z = 20/40, 20 deg; restitution <-> contact damping;
+- §1.5 impact-model orbits: (c) Gamma = 1.3, e = 0.5: |v_rel| = 3.222146 X1 omega;
+  (a) Gamma = 2, e = 0: landing at 296.933 deg with 1.916341 X1 omega;
+  (b) Gamma = 2, eta = 0.5, e = 0: 131.442 deg (+0.642637) and 234.114 deg (-1.013881);
+- §1.2 separation criterion Gamma_eff > 1;
+- the analytic steady state of the linear 4-DOF chain (built by hand below);
+- energy conservation (engine work = dissipation + stored-energy change).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from rattlediag import config
+from rattlediag.errors import ParameterError, SolverError
+from rattlediag.models import driveline as D
+from rattlediag.models import mesh as M
+from rattlediag.models.gears import from_config, gear_pair_geometry
+
+FIRING_HZ_800 = 800.0 * 4 / 120.0  # 4-cylinder four-stroke at 800 rpm [Hz]
+
+
+def _cfg(**dotted):
+    cfg = config.default()
+    for k, v in dotted.items():
+        cfg = config.replace(cfg, k.replace("__", "."), v)
+    return cfg
+
+
+def _gear(cfg, **kw):
+    return dataclasses.replace(cfg, loose_gears=(dataclasses.replace(cfg.loose_gears[0], **kw),))
+
+
+# --------------------------------------------------------------------------- #
+# building blocks
+# --------------------------------------------------------------------------- #
+def test_dense_output_and_error_coefficients_are_dormand_prince():
+    from scipy.integrate._ivp.rk import RK45
+
+    from rattlediag.models import _driveline_kernels as K
+
+    np.testing.assert_allclose(K._P, RK45.P, rtol=1e-15, atol=1e-15)
+    np.testing.assert_allclose(K._E, RK45.E, rtol=1e-15, atol=1e-15)
+    np.testing.assert_allclose(K._B, RK45.B, rtol=1e-15)
+    np.testing.assert_allclose(K._C, RK45.C, rtol=1e-15)
+
+
+def test_clutch_characteristic_two_stages_and_hysteresis():
+    from rattlediag.models.clutch import clutch_spring_torque, clutch_stage, clutch_torque, hysteresis_loop
+
+    c = config.default().clutch
+    phi1 = math.radians(c.transition_angle_deg)
+    k1, k2 = c.stage1_stiffness_Nm_per_rad, c.stage2_stiffness_Nm_per_rad
+    # continuous at the transition, slopes k1 inside and k2 outside
+    eps = 1e-9
+    lo, hi = clutch_spring_torque([phi1 - eps, phi1 + eps], c)
+    assert abs(hi - lo) < 1e-5  # N m
+    d = 1e-4
+    assert clutch_spring_torque(0.5 * phi1 + d, c) - clutch_spring_torque(0.5 * phi1, c) == pytest.approx(k1 * d, rel=1e-9)
+    assert clutch_spring_torque(2 * phi1 + d, c) - clutch_spring_torque(2 * phi1, c) == pytest.approx(k2 * d, rel=1e-9)
+    assert clutch_spring_torque(-2 * phi1, c) == pytest.approx(-clutch_spring_torque(2 * phi1, c))  # symmetric
+    assert list(clutch_stage([-2 * phi1, 0.0, 2 * phi1], c)) == [-1, 0, 1]
+    # dry friction: the loop width is 2 H of the stage
+    phi, up, down = hysteresis_loop(c)
+    w = up - down
+    inside = np.abs(phi) < phi1
+    np.testing.assert_allclose(w[inside], 2 * c.stage1_hysteresis_Nm, rtol=1e-12)
+    np.testing.assert_allclose(w[np.abs(phi) > phi1], 2 * c.stage2_hysteresis_Nm, rtol=1e-12)
+    # regularised friction is fully developed at 20 v0
+    v = 20 * c.smoothing_velocity_rad_per_s
+    t = clutch_torque(0.0, v, c) - c.stage1_damping_Nm_s_per_rad * v
+    assert t == pytest.approx(c.stage1_hysteresis_Nm, rel=1e-12)
+
+
+def test_contact_ratio_and_mesh_stiffness_levels():
+    geo = gear_pair_geometry(2e-3, 20, 40, math.radians(20.0), 1.0)
+    assert geo.contact_ratio == pytest.approx(1.6352, abs=5e-5)  # REFERENCE §3.2
+    assert geo.base_radius_driver_m == pytest.approx(18.7939e-3, abs=1e-7)
+    k_lo, k_hi, f_hi, n = M.stiffness_levels(3e8, geo.contact_ratio, 1.5)
+    assert n == 1 and f_hi == pytest.approx(0.6352, abs=5e-5)
+    assert (1 - f_hi) * k_lo + f_hi * k_hi == pytest.approx(3e8, rel=1e-12)  # mean preserved
+    assert k_hi / k_lo == pytest.approx(1.5)
+    # the wave alternates at the mesh frequency: double contact for 63.52 % of a cycle
+    s = np.linspace(0, 10, 100001, endpoint=False)
+    k = M.mesh_stiffness(s, 3e8, geo.contact_ratio, 1.5)
+    assert np.mean(k == k_hi) == pytest.approx(f_hi, abs=1e-4)
+    assert np.mean(k) == pytest.approx(3e8, rel=1e-4)
+    with pytest.raises(ParameterError, match="contact ratio"):
+        M.stiffness_levels(3e8, 0.9, 1.5)
+
+
+@pytest.mark.parametrize("e", [0.0, 0.2, 0.5, 0.8, 1.0])
+def test_contact_damping_reproduces_restitution(e):
+    z = M.damping_ratio_from_restitution(e)
+    assert M.restitution_from_damping_ratio(z) == pytest.approx(e, abs=1e-12)
+    # REFERENCE §3.2: k = 2e8 N/m, m_e = 0.3 kg -> contact frequency about 4.1 kHz
+    assert math.sqrt(2e8 / 0.3) / (2 * math.pi) == pytest.approx(4.1e3, rel=0.01)
+
+
+def test_pitch_deviation_repeats_each_revolution():
+    from rattlediag.models import _driveline_kernels as K
+
+    rng = np.random.default_rng(3)
+    f = rng.normal(0, 5e-6, 40)
+    pos = M.tooth_positions(f)
+    assert pos.mean() == pytest.approx(0.0, abs=1e-18)
+    # consecutive teeth differ by the single-pitch deviation (mean removed)
+    np.testing.assert_allclose(np.diff(pos), (f - f.mean())[1:], atol=1e-18)
+    for th in (0.1, 1.3, 4.0):
+        a, da = K.pitch_error(pos, 40, 40.0, th)
+        b, db = K.pitch_error(pos, 40, 40.0, th + 2 * math.pi)  # one loose-gear revolution later
+        assert a == pytest.approx(b, abs=1e-15) and da == pytest.approx(db, abs=1e-12)
+    for k in range(40):
+        assert K.pitch_error(pos, 40, 40.0, 2 * math.pi * k / 40 + 1e-12)[0] == pytest.approx(pos[k], abs=1e-12)
+
+
+# --------------------------------------------------------------------------- #
+# linear limit
+# --------------------------------------------------------------------------- #
+def _two_inertia_cfg():
+    """I1 = 0.2 and a stiff rest of 0.01 kg m^2 (I2 + I3 + I4 (r3/r4)^2), REFERENCE §3.3."""
+    cfg = _cfg(driveline__flywheel_inertia_kg_m2=0.2, driveline__hub_inertia_kg_m2=0.004,
+               driveline__input_gear_inertia_kg_m2=0.004, driveline__shaft_stiffness_Nm_per_rad=1e8)
+    return _gear(cfg, inertia_kg_m2=0.008, mesh_stiffness_N_per_m=1e11)  # (20/40)^2 * 0.008 = 0.002
+
+
+def test_linear_modes_match_two_inertia_oracle():
+    cfg = _two_inertia_cfg()
+    m1 = D.linear_modes(cfg, clutch_stage=1)
+    m2 = D.linear_modes(cfg, clutch_stage=2)
+    assert m1.frequencies_Hz[0] == pytest.approx(0.0, abs=1e-6)  # rigid-body mode
+    # the shaft and mesh are 1e4..1e7 times stiffer: their effect on the clutch mode is < 1e-5
+    assert m1.frequencies_Hz[1] == pytest.approx(5.157, abs=5e-4)  # Hz, REFERENCE §3.3
+    assert m2.frequencies_Hz[1] == pytest.approx(51.572, abs=5e-3)
+    # clutch mode: flywheel and the rest move in opposition, amplitudes in the inertia ratio 0.01/0.2
+    s = m1.shapes[:, 1]
+    assert s[1] / s[0] == pytest.approx(-0.2 / 0.01, rel=1e-3)
+    assert s[2] == pytest.approx(s[1], rel=1e-4)
+
+
+def _linear_cfg():
+    """Small-amplitude linear regime: constant mesh, no dry friction, governor off, teeth preloaded."""
+    cfg = _cfg(clutch__stage1_hysteresis_Nm=0.0, clutch__stage2_hysteresis_Nm=0.0,
+               clutch__stage1_damping_Nm_s_per_rad=0.2, driveline__governor_bandwidth_Hz=0.0,
+               driveline__rtol=1e-9)
+    return _gear(cfg, mesh_stiffness_ratio=1.0, drag_torque_Nm=0.2)
+
+
+def _analytic_response(cfg, omega, amp):
+    """Complex steady-state angles of the linear chain for T1 = amp sin(omega t), built by hand."""
+    d, c, g = cfg.driveline, cfg.clutch, cfg.loose_gears[0]
+    geo = from_config(g)
+    r3, r4 = geo.base_radius_driver_m, geo.base_radius_loose_m
+    m_e = 1.0 / (r3**2 / d.input_gear_inertia_kg_m2 + r4**2 / g.inertia_kg_m2)
+    z = -math.log(g.restitution) / math.sqrt(math.pi**2 + math.log(g.restitution) ** 2)
+    cg = 2 * z * math.sqrt(g.mesh_stiffness_N_per_m * m_e)
+    Mm = np.diag([d.flywheel_inertia_kg_m2, d.hub_inertia_kg_m2, d.input_gear_inertia_kg_m2, g.inertia_kg_m2])
+    Km = np.zeros((4, 4))
+    Cm = np.zeros((4, 4))
+    for (i, j, k, cc) in ((0, 1, c.stage1_stiffness_Nm_per_rad, c.stage1_damping_Nm_s_per_rad),
+                          (1, 2, d.shaft_stiffness_Nm_per_rad, d.shaft_damping_Nm_s_per_rad)):
+        for A, v in ((Km, k), (Cm, cc)):
+            A[i, i] += v
+            A[j, j] += v
+            A[i, j] -= v
+            A[j, i] -= v
+    rr = np.array([[r3 * r3, -r3 * r4], [-r3 * r4, r4 * r4]])
+    Km[2:, 2:] += g.mesh_stiffness_N_per_m * rr
+    Cm[2:, 2:] += cg * rr
+    Cm[2, 2] += d.input_drag_coefficient_Nm_s_per_rad  # speed-proportional drags act on the vibration
+    Cm[3, 3] += g.drag_coefficient_Nm_s_per_rad
+    Z = Km - omega**2 * Mm + 1j * omega * Cm
+    return np.linalg.solve(Z, np.array([amp, 0, 0, 0], dtype=complex))
+
+
+@pytest.mark.parametrize("order", [0.375, 1.5], ids=["5Hz-near-clutch-mode", "20Hz"])
+def test_harmonic_response_equals_analytic_steady_state(order):
+    cfg = _linear_cfg()
+    amp = 0.2 if order > 1 else 0.01  # N m: the twist stays well inside stage 1 and the teeth in contact
+    per = 2 * math.pi / order
+    th = np.linspace(0, per, 2048, endpoint=False)
+    table = (th, 5.0 + amp * np.sin(order * th), per)
+    res = D.simulate(cfg, duration_s=1.5, transient_s=4.0, torque_table=table, sample_rate_Hz=2000.0)
+    assert res.regime == "no_impact" and res.contact_fraction["drive"] == 1.0
+    omega = order * D.rpm_to_rad_s(800.0)
+    X = _analytic_response(cfg, omega, amp)
+    # fit the twist on the forcing's own phase (crank angle), with an offset for the static twist
+    crank = D.rpm_to_rad_s(800.0) * res.t_s + res.angle_rad[0]
+    A = np.column_stack([np.sin(order * crank), np.cos(order * crank), np.ones_like(crank)])
+    for (i, j) in ((0, 1), (1, 2)):
+        coef, *_ = np.linalg.lstsq(A, res.angle_rad[i] - res.angle_rad[j], rcond=None)
+        z = coef[0] + 1j * coef[1]
+        expect = X[i] - X[j]
+        assert abs(z) == pytest.approx(abs(expect), rel=2e-3)  # amplitude, 0.2 %
+        assert abs(np.angle(z / expect)) < 2e-3  # phase [rad]
+
+
+# --------------------------------------------------------------------------- #
+# energy
+# --------------------------------------------------------------------------- #
+def test_energy_identity_closes_with_all_mechanisms():
+    """Engine work + mesh-switch work = dissipation + stored change, with impacts, dry
+    friction, stage changes, the time-varying mesh and the governor all active."""
+    res = D.simulate(config.default(), duration_s=0.5, transient_s=0.5, sample_rate_Hz=2000.0)
+    e = res.energy
+    assert res.stats["clutch_stage_changes"] > 0 and res.stats["mesh_switches"] > 0 and len(res.events[0]) > 0
+    assert abs(e["balance_error_J"]) < 1e-6 * e["engine_work_J"]  # J, integrator accuracy
+
+
+def test_engine_work_equals_dissipation_over_steady_periods():
+    cfg = config.default()
+    t_fire = 1.0 / FIRING_HZ_800
+    # 5 s transient: the governor and the creep of the regularised clutch friction settle
+    res = D.simulate(cfg, duration_s=10 * t_fire, transient_s=5.0, sample_rate_Hz=4000.0)
+    assert res.period_cycles == 1  # steady and periodic, so the stored energy returns
+    e = res.energy
+    assert abs(e["stored_change_J"]) < 1e-4 * e["dissipated_J"]
+    # over whole periods: work of the engine (and the stiffness switches) = dissipation, to 0.01 %
+    assert e["engine_work_J"] + e["mesh_switch_work_J"] == pytest.approx(e["dissipated_J"], rel=1e-4)
+
+
+# --------------------------------------------------------------------------- #
+# impact-model limit: prescribed harmonic input-gear motion, light gear, stiff mesh
+# --------------------------------------------------------------------------- #
+X1 = 1e-5  # driver amplitude on the line of action [m]
+
+
+def _prescribed(gamma, e, eta, *, i4=1e-4, k=3e8):
+    cfg = config.default()
+    r4 = from_config(cfg.loose_gears[0]).base_radius_loose_m
+    m2 = i4 / r4**2
+    w = 2 * math.pi * FIRING_HZ_800
+    r2 = m2 * X1 * w * w / gamma  # drag force from Gamma = m2 X1 w^2 / R2
+    cfg = _gear(cfg, inertia_kg_m2=i4, drag_torque_Nm=r2 * r4, drag_coefficient_Nm_s_per_rad=0.0,
+                restitution=e, backlash_m=eta * X1, mesh_stiffness_N_per_m=k, mesh_stiffness_ratio=1.0)
+    return config.replace(cfg, "driveline.impact_speed_min_m_s", 1e-6), X1 * w
+
+
+def _phase_deg(res, ev, phi0=0.0):
+    """Driver phase (omega t + phi0) of the impacts, degrees modulo 360."""
+    return np.mod(np.degrees(2 * math.pi * FIRING_HZ_800 * ev.t_s + phi0), 360.0)
+
+
+def test_period1_bouncing_orbit_speed_matches_impact_model():
+    """REFERENCE §1.5(c): Gamma = 1.3, e = 0.5 -> |v_rel| = 3.222146 X1 omega, impact at 36.3379 deg."""
+    cfg, v0 = _prescribed(1.3, 0.5, 10.0)
+    phi0 = math.radians(36.3379)
+    res = D.simulate(cfg, duration_s=0.6, transient_s=0.6, sample_rate_Hz=2000.0, prescribed_input={
+        "amplitude_m": X1, "frequency_Hz": FIRING_HZ_800, "phase_rad": phi0, "separation_speed_m_s": 1.611073 * v0})
+    ev = res.events[0]
+    assert len(ev) == pytest.approx(0.6 * FIRING_HZ_800, abs=1)  # one impact per cycle
+    assert res.regime == "single_sided" and res.period_cycles == 1
+    np.testing.assert_allclose(ev.speed_m_s / v0, 3.222146, rtol=0.01)  # "within a few per cent": 1 %
+    ph = _phase_deg(res, ev, phi0)
+    assert np.all(np.abs((ph - 36.3379 + 180) % 360 - 180) < 0.5)  # deg
+    # penalty-contact bookkeeping: damper dissipation and force impulse per contact vs the rigid impact law
+    done = ev.extra["contact_complete"]  # the last contact may be cut by the end of the run
+    assert done.sum() >= len(ev) - 1
+    np.testing.assert_allclose(ev.extra["contact_dissipation_J"][done], ev.energy_J[done], rtol=0.03)
+    np.testing.assert_allclose(ev.extra["contact_impulse_N_s"][done], ev.impulse_N_s[done], rtol=0.03)
+    assert not ev.sticks.any()
+
+
+def test_plastic_landing_matches_impact_model():
+    """REFERENCE §1.5(a): Gamma = 2, e = 0: separation at 30 deg, landing at 296.933 deg, 1.916341 X1 omega."""
+    cfg, v0 = _prescribed(2.0, 0.0, 10.0)
+    res = D.simulate(cfg, duration_s=0.5, transient_s=0.3, sample_rate_Hz=2000.0,
+                     prescribed_input={"amplitude_m": X1, "frequency_Hz": FIRING_HZ_800})
+    ev = res.events[0]
+    assert len(ev) > 10 and ev.sticks.all()
+    np.testing.assert_allclose(ev.speed_m_s / v0, 1.916341, rtol=1e-3)
+    # the landing phase is located to the contact scale: the static compression shifts it by < 0.1 deg
+    np.testing.assert_allclose(_phase_deg(res, ev), 296.933, atol=0.1)
+
+
+def test_paper_example_two_flanks_sticking():
+    """REFERENCE §1.5(b): Gamma = 2, eta = 0.5, e = 0: back flank 131.442 deg (+0.642637),
+    drive flank 234.114 deg (-1.013881), both sticking."""
+    cfg, v0 = _prescribed(2.0, 0.0, 0.5)
+    res = D.simulate(cfg, duration_s=0.4, transient_s=0.3, sample_rate_Hz=2000.0,
+                     prescribed_input={"amplitude_m": X1, "frequency_Hz": FIRING_HZ_800})
+    ev = res.events[0]
+    assert res.regime == "double_sided" and res.period_cycles == 1
+    back, drive = ev.flank < 0, ev.flank > 0
+    np.testing.assert_allclose(ev.speed_m_s[back] / v0, 0.642637, rtol=2e-3)
+    np.testing.assert_allclose(ev.speed_m_s[drive] / v0, 1.013881, rtol=2e-3)
+    np.testing.assert_allclose(_phase_deg(res, ev)[back], 131.442, atol=0.1)
+    np.testing.assert_allclose(_phase_deg(res, ev)[drive], 234.114, atol=0.1)
+    assert ev.sticks.all()
+
+
+# --------------------------------------------------------------------------- #
+# limits and regimes with the engine forcing
+# --------------------------------------------------------------------------- #
+def test_default_configuration_rattles_at_idle():
+    res = D.simulate(config.default(), duration_s=0.5, transient_s=1.0, sample_rate_Hz=4000.0)
+    assert res.speed_rpm == 800.0
+    assert res.regime in ("single_sided", "double_sided", "irregular")
+    assert res.impacts_per_s > 2 * FIRING_HZ_800  # at least one impact per firing... on average twice
+    assert sum(res.contact_fraction.values()) == pytest.approx(1.0, abs=1e-12)
+    assert res.groups["gamma"] > 1.0  # the separation criterion Gamma_eff > 1 holds (REFERENCE §1.2)
+    assert res.groups["C_M"] == pytest.approx(1.0 / (res.groups["gamma"] * res.groups["eta"]), rel=1e-12)
+    assert res.rattle_power_W > 0
+    for a in (res.angle_rad, res.velocity_rad_s, res.acceleration_rad_s2, res.mesh_force_N):
+        assert np.all(np.isfinite(a))
+    # the governed idle holds the mean speed: the flywheel drift over the window is < 1 % of a revolution
+    assert abs(res.angle_rad[0, -1] - res.angle_rad[0, 0]) < 0.01 * 2 * math.pi
+
+
+def test_zero_backlash_gives_no_impacts():
+    sysm = D.build_system(config.default()).with_gear(0, backlash_m=0.0)
+    res = D.simulate_system(sysm, duration_s=0.5, transient_s=0.5, sample_rate_Hz=4000.0)
+    assert len(res.events[0]) == 0 and res.regime == "no_impact"
+    assert res.contact_fraction["separated"] == 0.0
+    # without a dead zone the teeth only deflect: |x| stays at the mesh-deflection scale (micrometres)
+    assert np.max(np.abs(res.mesh_displacement_m)) < 5e-6
+
+
+def test_high_drag_gives_no_impact():
+    res = D.simulate(_gear(config.default(), drag_torque_Nm=20.0), duration_s=0.5, transient_s=0.5,
+                     sample_rate_Hz=4000.0)
+    assert res.regime == "no_impact" and len(res.events[0]) == 0
+    assert res.contact_fraction["drive"] == 1.0
+    assert res.groups["gamma"] < 1.0  # consistent with the separation criterion
+
+
+def test_regimes_change_as_the_engine_torque_grows():
+    cfg = config.default()
+    seen = []
+    for s in (0.02, 0.1, 1.0):
+        r = D.simulate(cfg, duration_s=0.6, transient_s=1.5, sample_rate_Hz=2000.0, torque_scale=s)
+        seen.append((r.regime, r.groups["gamma"]))
+    assert seen[0][0] == "no_impact" and seen[0][1] < 1.0
+    assert seen[1][0] == "single_sided" and seen[1][1] > 1.0
+    assert seen[2][0] == "double_sided"
+    assert seen[0][1] < seen[1][1] < seen[2][1]
+
+
+def test_several_loose_gears():
+    cfg = config.default()
+    g0 = cfg.loose_gears[0]
+    g1 = dataclasses.replace(g0, name="5th", teeth_driver=30, teeth_loose=30, inertia_kg_m2=4e-4,
+                             drag_torque_Nm=0.05, backlash_m=8e-5)
+    cfg = dataclasses.replace(cfg, loose_gears=(g0, g1))
+    res = D.simulate(cfg, duration_s=0.5, transient_s=1.0, sample_rate_Hz=4000.0)
+    assert res.dof_names == ("flywheel", "hub", "input_gear", "3rd", "5th")
+    assert res.angle_rad.shape[0] == 5 and res.mesh_force_N.shape[0] == 2
+    assert all(len(e) > 0 for e in res.events)
+    merged = res.all_events
+    assert len(merged) == len(res.events[0]) + len(res.events[1])
+    assert np.all(np.diff(merged.t_s) >= 0)
+    assert res.rattle_power_W == pytest.approx(res.events[0].rattle_power_W + res.events[1].rattle_power_W)
+    d = res.to_dict()
+    assert {x["gear"] for x in d["impacts"]} == {"3rd", "5th"}
+    assert len(d["gears"]) == 2
+
+
+def test_clutch_regularisation_does_not_change_results():
+    """The dry-friction regularisation tanh(v/v0): v0 = 0.01 rad/s (default) against v0/4.
+
+    Compared: the rate of the impacts that carry the rattle (faster than 2 % of the
+    fastest; the count of the faint tail of a chatter sequence is not a robust
+    quantity), the rattle power and the RMS hub acceleration."""
+    v_default = config.default().clutch.smoothing_velocity_rad_per_s
+    out = []
+    for v0 in (v_default, v_default / 4):
+        cfg = _cfg(clutch__smoothing_velocity_rad_per_s=v0)
+        r = D.simulate(cfg, duration_s=0.6, transient_s=1.5, sample_rate_Hz=4000.0)
+        v = r.events[0].speed_m_s
+        out.append((np.count_nonzero(v > 0.02 * v.max()), r.rattle_power_W,
+                    np.sqrt(np.mean(r.acceleration_rad_s2[1] ** 2)), r.regime))
+    (n1, p1, a1, g1), (n2, p2, a2, g2) = out
+    assert g1 == g2
+    assert n1 == pytest.approx(n2, rel=0.03)  # impact count within 3 %
+    assert p1 == pytest.approx(p2, rel=0.01)  # rattle power within 1 %
+    assert a1 == pytest.approx(a2, rel=0.005)  # RMS hub acceleration within 0.5 %
+
+
+@pytest.mark.parametrize("excitation", ["fourier", "random"])
+def test_other_excitations_run(excitation):
+    cfg = _cfg(driveline__excitation=excitation, engine__variation__n_compression_sd=0.01,
+               engine__variation__cycles=8)
+    a = D.simulate(cfg, duration_s=0.4, transient_s=0.3, sample_rate_Hz=2000.0)
+    b = D.simulate(cfg, duration_s=0.4, transient_s=0.3, sample_rate_Hz=2000.0)
+    assert len(a.events[0]) > 0 and a.impacts_per_s == b.impacts_per_s  # deterministic (seeded)
+    assert np.array_equal(a.events[0].t_s, b.events[0].t_s)
+
+
+# --------------------------------------------------------------------------- #
+# bad input
+# --------------------------------------------------------------------------- #
+def test_stalling_engine_is_a_solver_error_not_nan():
+    with pytest.raises(SolverError, match="flywheel_inertia_kg_m2"):
+        D.simulate(_cfg(driveline__flywheel_inertia_kg_m2=1e-4), duration_s=0.2, transient_s=0.0)
+
+
+def test_diverging_state_is_a_solver_error():
+    from rattlediag.models import _driveline_kernels as K
+
+    sysm = D.build_system(config.default())
+    p = sysm.p.copy()
+    p[K.P_CS] = -50.0  # negative shaft damping: an unstable system (not reachable from a config)
+    with pytest.raises(SolverError, match="diverged"):
+        D.simulate_system(dataclasses.replace(sysm, p=p), duration_s=1.0, transient_s=0.0, sample_rate_Hz=100.0)
+
+
+def test_mesh_that_cannot_be_built_names_the_gear():
+    cfg = _gear(config.default(), addendum_coefficient=0.3)
+    with pytest.raises(ParameterError, match=r"loose_gears\[0\].*contact ratio"):
+        D.build_system(cfg)
+
+
+def test_non_positive_duration_and_speed():
+    with pytest.raises(ParameterError, match="duration"):
+        D.simulate(config.default(), duration_s=-1.0)
+    with pytest.raises(ParameterError, match="speed-rpm"):
+        D.simulate(config.default(), duration_s=0.1, speed_rpm=0.0)

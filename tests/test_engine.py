@@ -413,7 +413,7 @@ def test_plots_label_axes_with_units(ref_engine):
     rep = engine_report(ref_engine)
     plt = pyplot()
     for fn in (D.plot_indicator_pv, D.plot_indicator_dimensionless, D.plot_cylinder_torque, D.plot_total_torque,
-               D.plot_fourier, D.plot_random_cycles):
+               D.plot_fourier, D.plot_random_cycles, D.plot_order_spectrum):
         ax = fn(rep)
         assert "[" in ax.get_xlabel() and "[" in ax.get_ylabel(), fn.__name__
         assert ax.lines, fn.__name__

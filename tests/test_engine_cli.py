@@ -101,7 +101,8 @@ def test_engine_out_writes_artefacts(cli, tmp_path):
     assert r.exit_code == 0, r.stderr
     d = r.json()
     for name in ("torque.csv", "harmonics.csv", "engine.json", "indicator_pv.png", "indicator_dimensionless.png",
-                 "cylinder_torque.png", "total_torque.png", "fourier.png", "random_cycles.png"):
+                 "cylinder_torque.png", "total_torque.png", "fourier.png", "random_cycles.png",
+                 "order_spectrum.png"):
         assert (out / name).is_file(), name
         assert name in d["files"]
     assert (out / "indicator_pv.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -21,6 +21,7 @@ __all__ = [
     "plot_total_torque",
     "plot_fourier",
     "plot_random_cycles",
+    "plot_order_spectrum",
     "save_engine_plots",
     "PLOT_FILES",
 ]
@@ -32,6 +33,7 @@ PLOT_FILES = (
     "total_torque.png",
     "fourier.png",
     "random_cycles.png",
+    "order_spectrum.png",
 )
 """File names written by :func:`save_engine_plots`."""
 
@@ -150,6 +152,30 @@ def plot_random_cycles(report, *, ax=None, max_cycles: int = 20):
     return ax
 
 
+def plot_order_spectrum(report, *, ax=None, max_order: float = 12.0):
+    """Order spectrum [N m] of the nominal torque and, with scatter, of the random cycles (half orders)."""
+    ax = _ax(ax)
+    from ..engine.fourier import harmonics
+
+    et = report.nominal
+    _, o, a, _ = harmonics(et.torque_Nm, et.cycle_rad)
+    keep = o <= max_order
+    floor = 1e-6 * a.max()
+    ax.semilogy(o[keep], np.maximum(a[keep], floor), "o", ms=5, label="nominal (zero orders drawn at the 1e-6 floor)")
+    r = report.random
+    if r is not None:
+        k2 = r.orders <= max_order
+        ax.semilogy(r.orders[k2], np.maximum(r.amplitudes_Nm[k2], floor), "x", ms=6,
+                    label=f"{r.cycles} random cycles (power average)")
+    ax.set_xlabel("engine order [-]")
+    ax.set_ylabel("amplitude [N m]")
+    ax.set_ylim(bottom=floor * 0.5)
+    ax.set_title("Order spectrum of the engine torque")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(loc="upper right", fontsize=8)
+    return ax
+
+
 def save_engine_plots(report, out_dir: str | Path) -> list[Path]:
     """Write the PNG set :data:`PLOT_FILES` into ``out_dir``; returns the paths."""
     out = Path(out_dir)
@@ -157,7 +183,7 @@ def save_engine_plots(report, out_dir: str | Path) -> list[Path]:
     for name, fn in zip(
         PLOT_FILES,
         (plot_indicator_pv, plot_indicator_dimensionless, plot_cylinder_torque, plot_total_torque,
-         plot_fourier, plot_random_cycles),
+         plot_fourier, plot_random_cycles, plot_order_spectrum),
     ):
         fig, ax = new_figure()
         fn(report, ax=ax)

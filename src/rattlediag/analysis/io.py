@@ -185,12 +185,41 @@ def open_signal(path: str | Path, *, sample_rate: float | None = None) -> Signal
         raise ParameterError(
             f"--sample-rate={sample_rate:g} contradicts the header of {p.name} ({info.samplerate} Hz)"
         )
+    if info.format == "WAV":
+        _check_wav_truncation(p)
     pcm = info.subtype.startswith(("PCM", "ULAW", "ALAW")) or info.format in ("OGG", "MP3")
     return SignalSource(
         path=str(p), kind="audio", fs=float(info.samplerate), n_frames=int(info.frames),
         channel_names=tuple(f"ch{i}" for i in range(info.channels)), subtype=str(info.subtype),
         full_scale=1.0 if pcm else None,
     )
+
+
+def _check_wav_truncation(p: Path) -> None:
+    """Warn when the RIFF data chunk announces more bytes than the file holds (a cut-off recording)."""
+    import struct
+
+    size = p.stat().st_size
+    try:
+        with open(p, "rb") as f:
+            head = f.read(12)
+            if len(head) < 12 or head[:4] != b"RIFF" or head[8:12] != b"WAVE":
+                return
+            pos = 12
+            while pos + 8 <= size:
+                f.seek(pos)
+                cid, clen = struct.unpack("<4sI", f.read(8))
+                if cid == b"data":
+                    have = size - pos - 8
+                    if clen != 0xFFFFFFFF and clen > have:
+                        warnings.warn(
+                            f"{p.name} is truncated: its data chunk announces {clen} bytes, {have} are present; "
+                            "the samples present are analysed", RattleDiagWarning, stacklevel=3,
+                        )
+                    return
+                pos += 8 + clen + (clen & 1)
+    except (OSError, struct.error):  # pragma: no cover - unreadable header handled by soundfile
+        return
 
 
 def _short(exc: Exception) -> str:

@@ -195,7 +195,7 @@ class TachoEdges:
         self.prev = float(x[-1])
         self.n += x.size
 
-    def track(self, pulses_per_rev: float, *, channel: int = 0) -> RpmTrack:
+    def track(self, pulses_per_rev: float, *, channel: int = 0, hop_s: float = 0.05) -> RpmTrack:
         if not (pulses_per_rev > 0):
             raise ParameterError(f"--pulses-per-rev={pulses_per_rev} must be > 0")
         e = np.concatenate(self.edges) if self.edges else np.zeros(0)
@@ -205,11 +205,16 @@ class TachoEdges:
         rpm = 60.0 / (pulses_per_rev * dt)
         t = 0.5 * (e[1:] + e[:-1])
         med = float(np.median(rpm))
-        if not 30.0 <= med <= 50000.0 or np.median(np.abs(np.diff(rpm))) > 0.2 * med if rpm.size > 2 else False:
+        irregular = rpm.size > 2 and float(np.median(np.abs(np.diff(rpm)))) > 0.2 * med
+        if not 30.0 <= med <= 50000.0 or irregular:
             raise ParameterError(
                 f"--tacho-channel {channel} with --pulses-per-rev={pulses_per_rev:g} is not a tacho: "
-                f"median {med:.3g} rpm or irregular pulses"
+                f"median {med:.3g} rpm{' and irregular pulses' if irregular else ''}"
             )
+        # on a uniform time grid (hop_s), so that summaries are time averages, not pulse averages
+        if t[-1] - t[0] > 2 * hop_s:
+            tg = np.arange(t[0], t[-1], hop_s)
+            t, rpm = tg, np.interp(tg, t, rpm)
         return RpmTrack(t, rpm, np.ones_like(rpm), "tacho")
 
 

@@ -175,3 +175,9 @@ def test_scatter_that_cannot_close_the_cycle_is_refused():
     e = _with_scatter(dataclasses.replace(config.default().engine, exhaust_pressure_bar=5.0), n_compression_sd=0.01)
     with pytest.raises(ParameterError, match=r"no valid cycle can be drawn.*exhaust_pressure_bar=5"):
         draw_cycle_params(e)
+
+
+def test_too_many_random_samples_is_refused():
+    e = _with_scatter(cycles=100_000, n_expansion_sd=0.01)
+    with pytest.raises(ParameterError, match=r"engine.variation.cycles=100000 at engine.resolution_deg=0.25"):
+        random_cycles_torque(e)

@@ -39,6 +39,9 @@ from .torque import cylinder_inertia_torque, firing_angles_rad, grid
 
 _MAX_REDRAWS = 100
 
+MAX_SAMPLES = 100_000_000
+"""Largest random torque record (cycles x points per cycle); 0.8 GB per float64 array."""
+
 __all__ = ["CycleDraws", "draw_cycle_params", "random_cycles_torque", "truncated_normal"]
 
 
@@ -228,6 +231,15 @@ def random_cycles_torque(ecfg, n_cycles: int | None = None, *, speed_rpm: float 
         n = ecfg.variation.cycles if n_cycles is None else int(n_cycles)
         th = np.arange(n * et.theta_rad.size) * (et.cycle_rad / et.theta_rad.size)
         return th, np.tile(et.torque_Nm, n)
+    from ..errors import ParameterError
+
+    n_req = ecfg.variation.cycles if n_cycles is None else int(n_cycles)
+    n_pts = grid(ecfg).size
+    if draws is None and n_req * n_pts > MAX_SAMPLES:
+        raise ParameterError(
+            f"engine.variation.cycles={n_req} at engine.resolution_deg={ecfg.resolution_deg:g} gives "
+            f"{n_req * n_pts} samples; at most {MAX_SAMPLES} (use fewer cycles or a coarser resolution)"
+        )
     d = draws if draws is not None else draw_cycle_params(ecfg, n_cycles)
     n_cyc = d.n_compression.shape[0]
     geom = Geometry.from_config(ecfg)

@@ -1,13 +1,133 @@
-"""`rattlediag predict` (placeholder until its issue lands)."""
+"""`rattlediag predict`: noise-level estimates and rattle verdicts per operating point."""
 
 from __future__ import annotations
 
+from pathlib import Path
+from typing import Optional
+
 import typer
 
-from ._app import app
+from ._app import CONFIG_ARG_HELP, JSON_HELP, OUT_HELP, app, emit_json, load_config, out_dir, parse_speeds, progress
 
 
-@app.command("predict", context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
-def predict_cmd(ctx: typer.Context) -> None:
-    """Not yet available."""
-    typer.echo("rattlediag predict: not yet available", err=True)
+def _fmt(x, spec: str, none: str = "-") -> str:
+    return none if x is None else format(x, spec)
+
+
+def format_table(result) -> str:
+    """The operating points as a plain-text table (one line per point)."""
+    cols = [
+        ("speed", "rpm", lambda p: _fmt(p.speed_rpm, ".0f")),
+        ("model", "", lambda p: p.model),
+        ("C_M", "", lambda p: _fmt(p.C_M, ".3g")),
+        ("C_s", "", lambda p: _fmt(p.C_s, ".3g")),
+        ("Gamma", "", lambda p: _fmt(p.gamma, ".3g")),
+        ("regime", "", lambda p: p.regime),
+        ("impacts", "1/s", lambda p: _fmt(p.impacts_per_s, ".0f")),
+        ("P_R", "W", lambda p: _fmt(p.rattle_power_W, ".2e") if p.rattle_power_W > 0 else "0"),
+        ("level", "dB(A)", lambda p: _fmt(p.level_dBA, ".1f")),
+        ("rattle", "", lambda p: "yes" if p.rattle else "no"),
+    ]
+    rows = [[f(p) for _, _, f in cols] for p in result.points]
+    head = [n for n, _, _ in cols]
+    units = [f"[{u}]" if u else "" for _, u, _ in cols]
+    width = [max(len(h), len(u), *(len(r[i]) for r in rows)) if rows else max(len(h), len(u))
+             for i, (h, u) in enumerate(zip(head, units))]
+    left = {1, 5, 9}
+
+    def line(cells):
+        return "  ".join(c.ljust(w) if i in left else c.rjust(w) for i, (c, w) in enumerate(zip(cells, width))).rstrip()
+
+    out = [line(head), line(units), "  ".join("-" * w for w in width)]
+    out += [line(r) for r in rows]
+    cal = result.calibration
+    d = cal.details
+    if cal.source == "physical":
+        note = (f"levels: A-weighted SPL at {d.get('distance_m', 0):g} m; calibration physical "
+                f"(radiation efficiency {d.get('radiation_efficiency', 0):g}, k = {cal.slope_dB_per_decade:g}, "
+                f"K = {cal.offset_dB:.2f} dB, P0 = {cal.reference_power_W:g} W)")
+    else:
+        src = d.get("file") or d.get("fitted_from") or "stand data"
+        note = (f"levels: calibration fitted to {src} (k = {cal.slope_dB_per_decade:.3g} dB/decade, "
+                f"K = {cal.offset_dB:.2f} dB, P0 = {cal.reference_power_W:g} W)")
+    out += ["", note]
+    return "\n".join(out)
+
+
+@app.command("predict")
+def predict_cmd(
+    config_file: Optional[Path] = typer.Argument(None, metavar="[CONFIG]", help=CONFIG_ARG_HELP),
+    speed_rpm: Optional[float] = typer.Option(None, "--speed-rpm", help="One engine speed [rpm]."),
+    speeds: Optional[str] = typer.Option(None, "--speeds", help="Engine speeds A:B:STEP [rpm], inclusive."),
+    model: Optional[str] = typer.Option(None, "--model", help="impact | driveline | both (default: predict.model)."),
+    calibration: Optional[Path] = typer.Option(
+        None, "--calibration", help="Calibration file from 'rattlediag calibrate' (default: the config's)."
+    ),
+    method: str = typer.Option(
+        "simulate", "--method", help="simulate (run the model) | map (impact model: look P_R up in the p_R map)."
+    ),
+    jobs: Optional[int] = typer.Option(None, "--jobs", help="Parallel local workers (default: the CPUs)."),
+    scheduler: Optional[str] = typer.Option(
+        None, "--scheduler", help="Dask scheduler address (tcp://host:port): run the points on that cluster."
+    ),
+    as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
+    out: Optional[Path] = typer.Option(None, "--out", help=OUT_HELP + " predict.csv, predict.json and PNG plots."),
+) -> None:
+    """Noise-level estimates and rattle verdicts per operating point (the main job).
+
+    Without options: the embedded default (a four-cylinder diesel at idle, gearbox in neutral)
+    at the speeds of predict.speeds_rpm, with the impact model and the physical calibration.
+    """
+    import math
+
+    from ..errors import ParameterError
+
+    if speed_rpm is not None and speeds is not None:
+        raise ParameterError("give --speed-rpm or --speeds, not both")
+    if speed_rpm is not None and not (math.isfinite(speed_rpm) and speed_rpm > 0):
+        raise ParameterError(f"--speed-rpm={speed_rpm:g} must be > 0")
+    if model is not None and model not in ("impact", "driveline", "both"):
+        raise ParameterError(f"--model {model!r} is not known: use impact, driveline or both")
+    if method not in ("simulate", "map"):
+        raise ParameterError(f"--method {method!r} is not known: use simulate or map")
+    if jobs is not None and jobs < 1:
+        raise ParameterError(f"--jobs={jobs} must be >= 1")
+    cfg = load_config(config_file)
+    speed_list = [speed_rpm] if speed_rpm is not None else (parse_speeds(speeds) if speeds is not None else None)
+    folder = out_dir(out)
+
+    from .. import prediction
+    from .._files import register_input
+
+    cal = None
+    if calibration is not None:
+        register_input(calibration)
+        cal = prediction.load_calibration(calibration, cfg)
+    n_models = 2 if (model or cfg.predict.model) == "both" else 1
+    total = len(speed_list if speed_list is not None else cfg.predict.speeds_rpm) * n_models
+    with progress(total, "predict") as bar:
+        task = bar.add_task("predict", total=total)
+        result = prediction.predict(
+            cfg, speeds_rpm=speed_list, model=model, calibration=cal, method=method, n_jobs=jobs,
+            scheduler=scheduler, progress=lambda done, tot: bar.update(task, completed=done),
+        )
+    doc = result.to_dict()
+    if folder is not None:
+        _write_outputs(folder, result, doc, cfg)
+    if as_json:
+        emit_json(doc)
+    else:
+        typer.echo(format_table(result))
+
+
+def _write_outputs(folder: Path, result, doc: dict, cfg) -> None:
+    from .._files import write_csv, write_json
+    from ..display import sound
+
+    names = ["speed_rpm", "model", "rattle", "regime", "C_M", "C_s", "gamma", "eta", "restitution",
+             "impacts_per_s", "rattle_power_W", "level_dBA", "rattle_power_map_W", "method"]
+    rows = [[("" if getattr(p, n) is None else getattr(p, n)) for n in names] for p in result.points]
+    write_csv(folder / "predict.csv", names, rows)
+    write_json(folder / "predict.json", doc)
+    sound.save_level_vs_speed(result, folder / "level_vs_speed.png")
+    sound.save_regime_map(result, folder / "regime_map.png", restitution=cfg.gear.restitution)

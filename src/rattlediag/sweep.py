@@ -1,0 +1,132 @@
+"""Parameter sweeps: cases built with ``dataclasses.replace``, run in parallel with joblib.
+
+The same code runs on one machine (joblib's process pool, ``loky``) or on a Dask cluster
+through joblib's Dask backend (``scheduler="tcp://host:8786"``; needs the optional extra
+``distributed``). Results come back in the order of the cases, each tagged with its case.
+
+Caching is off by default; ``RATTLEDIAG_CACHE_DIR`` turns on a joblib ``Memory`` whose key
+includes the function arguments and the package version.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from .errors import ParameterError
+
+__all__ = ["speed_cases", "run", "default_jobs"]
+
+
+def speed_cases(cfg, speeds_rpm: Sequence[float]) -> list:
+    """One configuration per engine speed (``engine.speed_rpm`` replaced and validated)."""
+    from . import config
+
+    return [config.replace(cfg, "engine.speed_rpm", float(s)) for s in speeds_rpm]
+
+
+def default_jobs(n_tasks: int) -> int:
+    """Workers used by default: the CPUs available, at most one per task."""
+    try:
+        cpus = len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        cpus = os.cpu_count() or 1
+    return max(1, min(cpus, n_tasks))
+
+
+def _cached(func: Callable) -> Callable:
+    cache_dir = os.environ.get("RATTLEDIAG_CACHE_DIR")
+    if not cache_dir:
+        return func
+    from joblib import Memory
+
+    from . import __version__
+
+    mem = Memory(os.path.join(cache_dir, f"rattlediag-{__version__}"), verbose=0)
+    return mem.cache(func)
+
+
+def run(
+    func: Callable[..., Any],
+    cases: Sequence[tuple],
+    *,
+    n_jobs: int | None = None,
+    scheduler: str | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> list:
+    """Evaluate ``func(*case)`` for every case, in parallel; results in case order.
+
+    Parameters
+    ----------
+    func : callable
+        A picklable (module-level) function.
+    cases : sequence of tuple
+        Positional arguments of each call.
+    n_jobs : int, optional
+        Local workers (default :func:`default_jobs`); 1 runs in this process.
+    scheduler : str, optional
+        Address of a Dask scheduler (``tcp://host:port``): run through joblib's Dask backend
+        on that cluster instead of local processes.
+    progress : callable, optional
+        Called as ``progress(done, total)`` after each finished case.
+
+    Returns
+    -------
+    list
+        ``func(*case)`` for each case.
+
+    Raises
+    ------
+    ParameterError
+        ``n_jobs < 1``, or a scheduler that cannot be reached or without the ``distributed`` extra.
+    """
+    from joblib import Parallel, delayed
+
+    total = len(cases)
+    if total == 0:
+        return []
+    f = _cached(func)
+    if n_jobs is not None and n_jobs < 1:
+        raise ParameterError(f"--jobs={n_jobs} must be >= 1")
+
+    def _report(i: int) -> None:
+        if progress is not None:
+            progress(i, total)
+
+    if scheduler:
+        try:
+            from dask.distributed import Client
+        except ImportError:
+            raise ParameterError(
+                f"--scheduler {scheduler!r} needs dask.distributed: install rattlediag[distributed]"
+            ) from None
+        import joblib
+
+        try:
+            client = Client(scheduler, timeout="10s", set_as_default=False)
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise ParameterError(f"--scheduler {scheduler!r}: cannot connect to the Dask scheduler ({exc})") from None
+        try:
+            with client.as_current(), joblib.parallel_config(backend="dask", wait_for_workers_timeout=30):
+                out = []
+                for i, r in enumerate(Parallel(return_as="generator")(delayed(f)(*c) for c in cases), start=1):
+                    out.append(r)
+                    _report(i)
+                return out
+        finally:
+            client.close()
+
+    jobs = default_jobs(total) if n_jobs is None else min(n_jobs, total)
+    if jobs == 1:
+        out = []
+        for i, c in enumerate(cases, start=1):
+            out.append(f(*c))
+            _report(i)
+        return out
+    out = []
+    gen = Parallel(n_jobs=jobs, return_as="generator", backend="loky")(delayed(f)(*c) for c in cases)
+    for i, r in enumerate(gen, start=1):
+        out.append(r)
+        _report(i)
+    return out

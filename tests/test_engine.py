@@ -305,6 +305,23 @@ def test_time_axis_firing_frequency(ref_engine):
     assert et.firing_frequency_Hz == pytest.approx(26.6667, abs=1e-4)
 
 
+def test_fourier_series_in_time(ref_engine):
+    et = engine_torque(ref_engine)
+    d = et.to_dict()
+    terms = d["fourier_series"]
+    assert [t["l"] for t in terms] == list(range(1, 17))
+    # term l: order (N_e/2) l, frequency (N_e/2) l n/60 (800 rpm: 26.667 Hz for l = 1)
+    assert terms[0]["order"] == 2.0 and terms[0]["frequency_Hz"] == pytest.approx(26.6667, abs=1e-4)
+    t = np.linspace(0.0, 0.15, 400)  # s, exactly one cycle at 800 rpm
+    want = d["fourier_mean_Nm"] + sum(
+        x["amplitude_Nm"] * np.sin(2 * np.pi * x["frequency_Hz"] * t + x["phase_rad"]) for x in terms
+    )
+    np.testing.assert_allclose(et.fourier_torque_at_time(t), want, atol=1e-9)
+    # and the series follows the model to its stated truncation error
+    y = et.torque_at_time(t)
+    assert np.sqrt(np.mean((y - want) ** 2)) < 2 * et.fourier_rel_rms_error * np.std(y)
+
+
 def test_torque_at_interpolates_grid(ref_engine):
     et = engine_torque(ref_engine)
     np.testing.assert_allclose(et.torque_at(et.theta_rad + 4 * np.pi), et.torque_Nm, atol=1e-9)

@@ -106,7 +106,11 @@ def plot_total_torque(report, *, ax=None):
     ax.set_xlabel("crank angle [deg]")
     ax.set_ylabel("torque [N m]")
     ax.set_xlim(0, math.degrees(et.cycle_rad))
-    ax.set_title(f"Engine torque, {et.cylinders} cylinders, period {math.degrees(et.period_rad):g} deg")
+    ax.set_title(f"Engine torque, {et.cylinders} cylinders, period {math.degrees(et.period_rad):g} deg, "
+                 f"{et.speed_rpm:g} rpm")
+    deg_per_ms = math.degrees(et.omega_rad_s) / 1000.0
+    top = ax.secondary_xaxis("top", functions=(lambda d: d / deg_per_ms, lambda t: t * deg_per_ms))
+    top.set_xlabel(f"time at {et.speed_rpm:g} rpm [ms]")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="upper right", fontsize=8)
     return ax

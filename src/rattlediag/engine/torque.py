@@ -262,6 +262,36 @@ class EngineTorque:
         return fourier_eval(theta_rad, self.fourier_mean_Nm, self.fourier_orders,
                             self.fourier_amplitudes_Nm, self.fourier_phases_rad)
 
+    def fourier_torque_at_time(self, t_s, *, speed_rpm: float | None = None):
+        """The series in time, ``T_e0 + Σ_l T_l sin(k l Ω t + φ_l)`` with k = 2π/period [orders].
+
+        For N_e identical, evenly firing cylinders of a four-stroke k = N_e/2 (the paper's form).
+
+        Parameters
+        ----------
+        t_s : array_like
+            Time [s]; t = 0 is the gas-exchange TDC of cylinder 1.
+        speed_rpm : float, optional
+            Speed Ω [rpm]; default the speed of the model.
+
+        Returns
+        -------
+        ndarray
+            Torque of the series [N m].
+        """
+        om = float(rpm_to_rad_s(self.speed_rpm if speed_rpm is None else speed_rpm))
+        return self.fourier_torque(om * np.asarray(t_s, dtype=float))
+
+    def fourier_series_list(self) -> list[dict]:
+        """Terms of the series: ``[{l, order, frequency_Hz, amplitude_Nm, phase_rad}]`` at :attr:`speed_rpm`."""
+        f_rev = self.speed_rpm / 60.0
+        return [
+            {"l": i + 1, "order": float(o), "frequency_Hz": float(o * f_rev), "amplitude_Nm": float(a),
+             "phase_rad": float(p)}
+            for i, (o, a, p) in enumerate(zip(self.fourier_orders, self.fourier_amplitudes_Nm,
+                                               self.fourier_phases_rad))
+        ]
+
     def harmonics_list(self) -> list[dict]:
         """Harmonics as ``[{order, amplitude_Nm, phase_rad}]`` sorted by order."""
         return [
@@ -289,6 +319,8 @@ class EngineTorque:
             "period_deg": float(math.degrees(self.period_rad)),
             "fourier_terms": int(self.fourier_terms),
             "fourier_rel_rms_error": float(self.fourier_rel_rms_error),
+            "fourier_mean_Nm": float(self.fourier_mean_Nm),
+            "fourier_series": self.fourier_series_list(),
             "harmonics": self.harmonics_list(),
         }
         d.update(self.extra)

@@ -566,3 +566,111 @@ def run_events(
             if i == m:
                 i = 0
                 koff += 1
+
+
+# --------------------------------------------------------------------------- #
+# smooth two-mass variant (models/twomass.py): RK4 with flank crossings cut out
+# --------------------------------------------------------------------------- #
+@njit(cache=True)
+def _tm_region(z, eta):
+    """+1 in drive-flank contact (zeta < 0), -1 in back-flank contact (zeta > eta), 0 free."""
+    if z < 0.0:
+        return 1
+    if z > eta:
+        return -1
+    return 0
+
+
+@njit(cache=True)
+def _tm_acc(t, z, u, a, n, p, invg, eta, wc, zc, region):
+    acc = rel_accel(t, a, n, p, invg)
+    if region == 1:
+        acc += -wc * wc * z - 2.0 * zc * wc * u
+    elif region == -1:
+        acc += -wc * wc * (z - eta) - 2.0 * zc * wc * u
+    return acc
+
+
+@njit(cache=True)
+def _tm_rk4(t, z, u, h, a, n, p, invg, eta, wc, zc, region):
+    k1z = u
+    k1u = _tm_acc(t, z, u, a, n, p, invg, eta, wc, zc, region)
+    k2z = u + 0.5 * h * k1u
+    k2u = _tm_acc(t + 0.5 * h, z + 0.5 * h * k1z, k2z, a, n, p, invg, eta, wc, zc, region)
+    k3z = u + 0.5 * h * k2u
+    k3u = _tm_acc(t + 0.5 * h, z + 0.5 * h * k2z, k3z, a, n, p, invg, eta, wc, zc, region)
+    k4z = u + h * k3u
+    k4u = _tm_acc(t + h, z + h * k3z, k4z, a, n, p, invg, eta, wc, zc, region)
+    zn = z + h / 6.0 * (k1z + 2.0 * k2z + 2.0 * k3z + k4z)
+    un = u + h / 6.0 * (k1u + 2.0 * k2u + 2.0 * k3u + k4u)
+    return zn, un
+
+
+@njit(cache=True)
+def integrate(a, n, p, invg, eta, wc, zc, t0, z0, u0, h, nsteps, t_report, cap, sample_every):
+    """Integrate the two-mass relative equation; record contact onsets and exits.
+
+    Returns ``(ev_t, ev_flank, ev_speed_in, ev_speed_out, n_ev, s_t, s_z, s_u, n_s)``.
+    """
+    t_end = t0 + nsteps * h
+    ev_t = np.empty(cap)
+    ev_f = np.empty(cap, dtype=np.int64)
+    ev_v = np.empty(cap)
+    ev_x = np.empty(cap)
+    n_ev = 0
+    ns_cap = nsteps // sample_every + 2 if sample_every > 0 else 1
+    s_t = np.empty(ns_cap)
+    s_z = np.empty(ns_cap)
+    s_u = np.empty(ns_cap)
+    n_s = 0
+    t = t0
+    z = z0
+    u = u0
+    region = _tm_region(z, eta)
+    open_ev = -1
+    step = 0
+    while t < t_end:
+        hs = min(h, t_end - t)
+        zn, un = _tm_rk4(t, z, u, hs, a, n, p, invg, eta, wc, zc, region)
+        rn = _tm_region(zn, eta)
+        if rn != region:
+            lo = 0.0
+            hi = hs
+            for _ in range(80):
+                mid = 0.5 * (lo + hi)
+                if mid <= lo or mid >= hi:
+                    break
+                zm, _um = _tm_rk4(t, z, u, mid, a, n, p, invg, eta, wc, zc, region)
+                if _tm_region(zm, eta) == region:
+                    lo = mid
+                else:
+                    hi = mid
+            zn, un = _tm_rk4(t, z, u, hi, a, n, p, invg, eta, wc, zc, region)
+            hs = hi
+            rn = _tm_region(zn, eta)
+        t += hs
+        if rn != region:
+            if region == 0:  # contact onset
+                if t >= t_report and n_ev < cap:
+                    ev_t[n_ev] = t
+                    ev_f[n_ev] = rn
+                    ev_v[n_ev] = abs(un)
+                    ev_x[n_ev] = np.nan
+                    open_ev = n_ev
+                    n_ev += 1
+                else:
+                    open_ev = -1
+            else:  # contact ends (normally into free flight)
+                if open_ev >= 0 and rn == 0:
+                    ev_x[open_ev] = abs(un)
+                open_ev = -1
+        z = zn
+        u = un
+        region = rn
+        step += 1
+        if sample_every > 0 and step % sample_every == 0 and t >= t_report and n_s < ns_cap:
+            s_t[n_s] = t
+            s_z[n_s] = z
+            s_u[n_s] = u
+            n_s += 1
+    return ev_t, ev_f, ev_v, ev_x, n_ev, s_t, s_z, s_u, n_s

@@ -38,3 +38,30 @@ def test_every_command_has_help(cli):
         r = cli(cmd, "--help")
         assert r.exit_code == 0, (cmd, r.stderr)
         assert "Usage" in r.stdout
+
+
+def test_atomic_write_leaves_no_temp_and_normal_permissions(tmp_path):
+    import os
+    import stat
+
+    import pytest
+
+    from rattlediag._files import atomic_path, atomic_write_text, register_input
+    from rattlediag.errors import DataFileError
+
+    target = tmp_path / "a.txt"
+    atomic_write_text(target, "hello")
+    assert target.read_text() == "hello"
+    umask = os.umask(0)
+    os.umask(umask)
+    assert stat.S_IMODE(target.stat().st_mode) == 0o666 & ~umask
+    # a failure inside the block leaves the old content and no temp file
+    with pytest.raises(RuntimeError):
+        with atomic_path(target) as tmp:
+            tmp.write_text("half")
+            raise RuntimeError("boom")
+    assert target.read_text() == "hello"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.txt"]
+    register_input(target)
+    with pytest.raises(DataFileError, match="is an input file"):
+        atomic_write_text(target, "x")

@@ -81,6 +81,10 @@ class atomic_path:
         except OSError as exc:
             raise DataFileError(f"cannot write to {str(d)!r}: {exc.strerror}") from None
         os.close(fd)
+        # mkstemp creates 0600; give the file the permissions a plain open() would
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(name, 0o666 & ~umask)
         self.tmp = Path(name)
         return self.tmp
 

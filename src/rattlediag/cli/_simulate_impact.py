@@ -160,16 +160,15 @@ def _write_outputs(res, folder: Path) -> list[str]:
     files.append("events.csv")
     tr = res.trajectory
     if tr is not None:
-        t_s = tr["tau"] * ts
-        write_csv(
-            folder / "trajectory.csv",
-            ["tau", "t_s", "x1", "x2", "zeta", "zeta_dot", "v1", "v2"],
-            (
-                (float(tr["tau"][i]), float(t_s[i]), float(tr["x1"][i]), float(tr["x2"][i]), float(tr["zeta"][i]),
-                 float(tr["zeta_dot"][i]), float(tr["v1"][i]), float(tr["v2"][i]))
-                for i in range(tr["tau"].size)
-            ),
-        )
+        # dimensionless columns (X1, X1 omega); a physical run adds metres and m/s
+        cols = ["tau", "t_s", "x1", "x2", "zeta", "zeta_dot", "v1", "v2"]
+        data = [tr["tau"], tr["tau"] * ts, tr["x1"], tr["x2"], tr["zeta"], tr["zeta_dot"], tr["v1"], tr["v2"]]
+        if res.params is not None:
+            X1, v = res.params.X1_m, res.params.X1_m * res.params.omega_rad_s
+            cols += ["x1_m", "x2_m", "gap_m", "v1_m_s", "v2_m_s"]
+            data += [tr["x1"] * X1, tr["x2"] * X1, tr["zeta"] * X1, tr["v1"] * v, tr["v2"] * v]
+        table = np.column_stack(data)
+        write_csv(folder / "trajectory.csv", cols, ([float(x) for x in row] for row in table))
         files.append("trajectory.csv")
     write_json(folder / "result.json", res.to_dict())
     files.append("result.json")

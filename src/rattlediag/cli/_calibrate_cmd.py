@@ -1,13 +1,101 @@
-"""`rattlediag calibrate` (placeholder until its issue lands)."""
+"""`rattlediag calibrate STAND.csv -o CAL.toml`: fit the level mapping to stand measurements."""
 
 from __future__ import annotations
 
+from pathlib import Path
+from typing import Optional
+
 import typer
 
-from ._app import app
+from ._app import JSON_HELP, app, emit_json
 
 
-@app.command("calibrate", context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
-def calibrate_cmd(ctx: typer.Context) -> None:
-    """Not yet available."""
-    typer.echo("rattlediag calibrate: not yet available", err=True)
+def _toml_text(fit, stand: Path, data: dict) -> str:
+    from ..config import _toml_value  # the project's TOML scalar writer
+
+    lines = [
+        f"# rattlediag calibration fitted by 'rattlediag calibrate' to {stand.name}",
+        "# level_dBA = slope_dB_per_decade * log10(rattle_power_W / reference_power_W) + offset_dB",
+        f"# {fit.n_points} points used ({fit.n_skipped} without rattle power left out); "
+        f"RMS residual {fit.rms_residual_dB:.3f} dB, max |residual| {fit.max_abs_residual_dB:.3f} dB",
+    ]
+    if fit.slope_stderr is not None:
+        lines.append(f"# standard errors: slope {fit.slope_stderr:.3g} dB/decade, offset {fit.offset_stderr:.3g} dB")
+    lines.append("# residuals (measured - fitted) [dB]: " + ", ".join(f"{r:+.2f}" for r in fit.residuals_dB))
+    lines.append("# use: rattlediag predict --calibration THIS_FILE (or merge this table into a CONFIG)")
+    tbl = {
+        "source": "fitted",
+        "slope_dB_per_decade": float(fit.slope_dB_per_decade),
+        "offset_dB": float(fit.offset_dB),
+        "reference_power_W": float(fit.reference_power_W),
+        "fitted_from": str(stand.name),
+        "fit_points": int(fit.n_points),
+        "fit_rms_residual_dB": float(fit.rms_residual_dB),
+    }
+    lines.append("[calibration]")
+    lines += [f"{k} = {_toml_value(v)}" for k, v in tbl.items()]
+    return "\n".join(lines) + "\n"
+
+
+@app.command("calibrate")
+def calibrate_cmd(
+    stand_csv: Path = typer.Argument(..., metavar="STAND.csv", help=(
+        "Stand measurements: level_dBA and either rattle_power_W or C_M,C_s,restitution,mass_kg,amplitude_m,"
+        "frequency_Hz per operating point.")),
+    output: Path = typer.Option(..., "-o", "--output", help="Calibration file to write (TOML, [calibration] table)."),
+    fixed_slope: Optional[float] = typer.Option(
+        None, "--fixed-slope", help="Keep k at this value [dB/decade] (e.g. 10) and fit K only."
+    ),
+    reference_power: float = typer.Option(1e-12, "--reference-power-w", help="P0 [W] of the mapping."),
+    as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
+) -> None:
+    """Fit k and K of L = k log10(P_R/P0) + K to stand measurements; report the residuals."""
+    import math
+
+    from .._files import atomic_write_text, guard_not_input, register_input
+    from ..errors import ParameterError
+
+    if not (math.isfinite(reference_power) and reference_power > 0):
+        raise ParameterError(f"--reference-power-w={reference_power:g} must be > 0")
+    if fixed_slope is not None and not (math.isfinite(fixed_slope) and 0 < fixed_slope <= 100):
+        raise ParameterError(f"--fixed-slope={fixed_slope:g} must be in (0, 100] dB/decade")
+    register_input(stand_csv)
+    guard_not_input(output)
+    if not output.resolve().parent.is_dir():
+        from ..errors import DataFileError
+
+        raise DataFileError(f"output folder {str(output.resolve().parent)!r} does not exist")
+
+    from ..prediction import fit_calibration, read_stand_csv
+
+    data = read_stand_csv(stand_csv)
+    fit = fit_calibration(
+        data["rattle_power_W"], data["level_dBA"], fit_slope=fixed_slope is None, reference_power_W=reference_power,
+        fixed_slope=10.0 if fixed_slope is None else fixed_slope,
+    )
+    if not (0 < fit.slope_dB_per_decade <= 100):
+        raise ParameterError(
+            f"{stand_csv}: the fitted slope k={fit.slope_dB_per_decade:.3g} dB/decade is not in (0, 100]: "
+            "the levels do not rise with the rattle power; check the data or use --fixed-slope 10"
+        )
+    if not (-200 <= fit.offset_dB <= 300):
+        raise ParameterError(f"{stand_csv}: the fitted offset K={fit.offset_dB:.4g} dB is outside [-200, 300]")
+    atomic_write_text(output, _toml_text(fit, stand_csv, data))
+    if as_json:
+        emit_json({"output": str(output), "stand_data": str(stand_csv), "rattle_power_source": data["source"],
+                   **fit.to_dict()})
+        return
+    typer.echo(f"fitted to {fit.n_points} points of {stand_csv} (rattle power from {data['source']}); wrote {output}")
+    se = lambda s: "" if s is None else f" +- {s:.2g}"  # noqa: E731
+    typer.echo(f"  k = {fit.slope_dB_per_decade:.4g}{se(fit.slope_stderr)} dB/decade"
+               + (" (fixed)" if not fit.fit_slope else ""))
+    typer.echo(f"  K = {fit.offset_dB:.4g}{se(fit.offset_stderr)} dB   (P0 = {fit.reference_power_W:g} W)")
+    typer.echo(f"  residuals: RMS {fit.rms_residual_dB:.3f} dB, max |.| {fit.max_abs_residual_dB:.3f} dB")
+    used = [i for i, p in enumerate(data["rattle_power_W"]) if p > 0]
+    typer.echo("  point  P_R [W]    measured  fitted  residual [dB]")
+    for j, i in enumerate(used):
+        lv = data["level_dBA"][i]
+        r = fit.residuals_dB[j]
+        typer.echo(f"  {i + 1:5d}  {data['rattle_power_W'][i]:.3e}  {lv:8.2f}  {lv - r:6.2f}  {r:+8.2f}")
+    if fit.n_skipped:
+        typer.echo(f"  {fit.n_skipped} point(s) without rattle power left out")

@@ -79,6 +79,7 @@ def predict_cmd(
     at the speeds of predict.speeds_rpm, with the impact model and the physical calibration.
     """
     import math
+    import sys
 
     from ..errors import ParameterError
 
@@ -105,7 +106,7 @@ def predict_cmd(
         cal = prediction.load_calibration(calibration, cfg)
     n_models = 2 if (model or cfg.predict.model) == "both" else 1
     total = len(speed_list if speed_list is not None else cfg.predict.speeds_rpm) * n_models
-    with progress(total, "predict") as bar:
+    with progress(total, "predict", enabled=sys.stderr.isatty()) as bar:
         task = bar.add_task("predict", total=total)
         result = prediction.predict(
             cfg, speeds_rpm=speed_list, model=model, calibration=cal, method=method, n_jobs=jobs,

@@ -1,13 +1,82 @@
-"""`rattlediag render` (placeholder until its issue lands)."""
+"""`rattlediag render`: synthesised rattle (and engine) sound as a float WAV in Pa."""
 
 from __future__ import annotations
 
+from pathlib import Path
+from typing import Optional
+
 import typer
 
-from ._app import app
+from ._app import CONFIG_ARG_HELP, JSON_HELP, app, emit_json, load_config, progress
 
 
-@app.command("render", context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
-def render_cmd(ctx: typer.Context) -> None:
-    """Not yet available."""
-    typer.echo("rattlediag render: not yet available", err=True)
+@app.command("render")
+def render_cmd(
+    config_file: Optional[Path] = typer.Argument(None, metavar="[CONFIG]", help=CONFIG_ARG_HELP),
+    output: Path = typer.Option(..., "-o", "--output", help="Output WAV (float, Pa); FILE.json is written beside it."),
+    duration: Optional[float] = typer.Option(None, "--duration", help="Duration [s] (default: render.duration_s)."),
+    sample_rate: Optional[float] = typer.Option(
+        None, "--sample-rate", help="Sample rate [Hz], >= 16000 (default: render.sample_rate_Hz, 48000)."
+    ),
+    model: Optional[str] = typer.Option(None, "--model", help="impact | driveline (default: render.model)."),
+    speed_rpm: Optional[float] = typer.Option(None, "--speed-rpm", help="Engine speed [rpm] (default: engine.speed_rpm)."),
+    engine_noise: Optional[bool] = typer.Option(
+        None, "--engine-noise/--no-engine-noise",
+        help="Mix in engine noise (default: on). --no-engine-noise: the rattle alone, whose level predict estimates.",
+    ),
+    engine_level: Optional[float] = typer.Option(
+        None, "--engine-noise-level-dba", help="A-weighted engine-noise level [dB] (default: render.engine_noise_level_dBA)."
+    ),
+    seed: Optional[int] = typer.Option(None, "--seed", help="Seed of the engine noise (default: render.seed)."),
+    as_json: bool = typer.Option(False, "--json", help=JSON_HELP + " (the sidecar)"),
+) -> None:
+    """Synthesised rattle (and engine) sound: float WAV in Pa with a JSON sidecar."""
+    import math
+    import sys
+
+    from ..errors import ParameterError
+
+    if duration is not None and not (math.isfinite(duration) and duration > 0):
+        raise ParameterError(f"--duration={duration:g} must be > 0 s")
+    if sample_rate is not None and not (math.isfinite(sample_rate) and sample_rate >= 16000):
+        raise ParameterError(f"--sample-rate={sample_rate:g} Hz must be >= 16000 Hz")
+    if model is not None and model not in ("impact", "driveline"):
+        raise ParameterError(f"--model {model!r} is not known: use impact or driveline")
+    if speed_rpm is not None and not (math.isfinite(speed_rpm) and speed_rpm > 0):
+        raise ParameterError(f"--speed-rpm={speed_rpm:g} must be > 0")
+    if seed is not None and seed < 0:
+        raise ParameterError(f"--seed={seed} must be >= 0")
+    cfg = load_config(config_file)
+
+    from .._files import register_input
+    from ..synthesis.wav import check_output_path, write_render
+
+    for p in (cfg.transfer_path.impulse_response_wav, cfg.transfer_path.frf_csv):
+        if p:
+            register_input(p)
+    check_output_path(output)
+    d = cfg.render.duration_s if duration is None else duration
+    fs = cfg.render.sample_rate_Hz if sample_rate is None else sample_rate
+    n = int(round(d * fs))
+    with progress(n, "render", enabled=sys.stderr.isatty()) as bar:
+        task = bar.add_task("render", total=n)
+        side = write_render(
+            output, cfg, model=model, speed_rpm=speed_rpm, duration_s=duration, fs=sample_rate,
+            engine_noise=engine_noise, engine_noise_level_dBA=engine_level, seed=seed,
+            progress=lambda done, tot: bar.update(task, completed=done),
+        )
+    if as_json:
+        emit_json(side)
+        return
+    f = lambda x: "-" if x is None else f"{x:.1f}"  # noqa: E731
+    eng = side["engine_noise"]
+    typer.echo(
+        f"wrote {output} and {Path(output).with_suffix('.json').name}: {side['duration_s']:g} s at "
+        f"{side['sample_rate_Hz']:g} Hz, {side['model']} model at {side['speed_rpm']:g} rpm, "
+        f"{side['impacts']} impacts ({side['regime']})"
+    )
+    typer.echo(
+        f"rattle: expected {f(side['expected_level_dBA'])} dB(A), rendered {f(side['rendered_rattle_level_dBA'])} dB(A)"
+        + ("" if eng is None else f"; engine noise {eng['level_dBA']:g} dB(A); total rendered "
+                                   f"{f(side['rendered_level_dBA'])} dB(A)")
+    )

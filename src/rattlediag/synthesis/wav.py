@@ -42,6 +42,14 @@ def check_output_path(wav: str | Path, *, flag: str = "-o") -> Path:
         raise DataFileError(f"output folder {str(d)!r} does not exist")
     if not os.access(d, os.W_OK | os.X_OK):
         raise DataFileError(f"output folder {str(d)!r} is not writable")
+    import tempfile
+
+    try:  # a real probe: permissions alone do not tell (root, read-only mounts, /proc)
+        fd, probe = tempfile.mkstemp(prefix=".rattlediag-probe.", dir=d)
+    except OSError as exc:
+        raise DataFileError(f"output folder {str(d)!r} is not writable: {exc.strerror}") from None
+    os.close(fd)
+    os.unlink(probe)
     return p
 
 

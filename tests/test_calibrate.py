@@ -1,0 +1,100 @@
+"""`rattlediag calibrate STAND.csv -o CAL.toml` and `predict --calibration CAL.toml`."""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+SAMPLES = Path(__file__).resolve().parents[1] / "samples"
+
+
+def stand_csv(path, pr, lv, extra=""):
+    rows = "".join(f"{float(p)!r},{float(v)!r}{extra}\n" for p, v in zip(pr, lv))
+    path.write_text("rattle_power_W,level_dBA" + ("," + "note" if extra else "") + "\n" + rows)
+    return path
+
+
+def test_calibrate_recovers_k_and_K_from_synthetic_stand_data(cli, tmp_path):
+    rng = np.random.default_rng(11)
+    pr = 10 ** rng.uniform(-5.5, -2.0, 12)
+    k, K = 9.3, -6.2
+    csvf = stand_csv(tmp_path / "stand.csv", pr, k * np.log10(pr / 1e-12) + K)
+    cal = tmp_path / "cal.toml"
+    r = cli("calibrate", csvf, "-o", cal, "--json")
+    assert r.exit_code == 0, r.stderr
+    fit = r.json()
+    assert fit["slope_dB_per_decade"] == pytest.approx(k, abs=1e-8)
+    assert fit["offset_dB"] == pytest.approx(K, abs=1e-7)
+    assert fit["rms_residual_dB"] < 1e-8 and len(fit["residuals_dB"]) == 12
+    tbl = tomllib.loads(cal.read_text())["calibration"]
+    assert tbl["source"] == "fitted" and tbl["slope_dB_per_decade"] == pytest.approx(k, abs=1e-8)
+    assert tbl["fit_points"] == 12 and tbl["fitted_from"] == "stand.csv"
+    # predict uses the fitted mapping: L = k log10(P_R/P0) + K for every point
+    pr_doc = cli("predict", "--json", "--speed-rpm", "800", "--calibration", cal, "--jobs", "1").json()
+    (pt,) = pr_doc["operating_points"]
+    assert pt["level_dBA"] == pytest.approx(k * math.log10(pt["rattle_power_W"] / 1e-12) + K, abs=1e-6)
+    assert pr_doc["calibration"]["source"] == "fitted" and pr_doc["calibration"]["file"] == str(cal)
+
+
+def test_calibrate_the_shipped_sample_stand_data(cli, tmp_path):
+    # samples/make_stand_measurements.py: k = 9, K = -5, 0.5 dB scatter (seeded)
+    cal = tmp_path / "cal.toml"
+    r = cli("calibrate", SAMPLES / "stand_measurements.csv", "-o", cal, "--json")
+    assert r.exit_code == 0, r.stderr
+    fit = r.json()
+    assert abs(fit["slope_dB_per_decade"] - 9.0) < 3 * fit["slope_stderr"]
+    assert abs(fit["offset_dB"] + 5.0) < 3 * fit["offset_stderr"]
+    assert 0.25 < fit["rms_residual_dB"] < 0.8  # a 0.5 dB scatter over 16 points
+    r = cli("calibrate", SAMPLES / "stand_measurements.csv", "-o", tmp_path / "c2.toml")
+    assert r.exit_code == 0 and "residuals: RMS" in r.stdout and "k = " in r.stdout
+
+
+def test_fixed_slope_fits_K_only(cli, tmp_path):
+    pr = np.array([1e-4, 3e-4, 1e-3])
+    csvf = stand_csv(tmp_path / "s.csv", pr, 10 * np.log10(pr / 1e-12) + 1.5)
+    r = cli("calibrate", csvf, "-o", tmp_path / "c.toml", "--fixed-slope", "10", "--json")
+    assert r.exit_code == 0, r.stderr
+    assert r.json()["slope_dB_per_decade"] == 10.0 and r.json()["offset_dB"] == pytest.approx(1.5, abs=1e-9)
+
+
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ("speed_rpm,level\n800,70\n", "missing column(s) level_dBA, rattle_power_W"),
+        ("speed_rpm,rattle_power_W\n800,1e-3\n", "missing column(s) level_dBA"),
+        ("rattle_power_W,level_dBA\n1e-3,70\n2e-3\n", "line 3 has 1 fields"),
+        ("rattle_power_W,level_dBA\n1e-3,70\n2e-3,60\n4e-3,50\n", "fitted slope"),
+    ],
+    ids=["no-columns", "no-level", "short-line", "falling-levels"],
+)
+def test_calibrate_bad_stand_data_exit_2_and_writes_nothing(cli, tmp_path, text, match):
+    csvf = tmp_path / "stand.csv"
+    csvf.write_text(text)
+    r = cli("calibrate", csvf, "-o", tmp_path / "cal.toml")
+    assert r.exit_code == 2 and r.stderr.startswith("error: ") and match in r.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["stand.csv"]
+
+
+def test_calibrate_refuses_its_input_as_output_and_missing_files(cli, tmp_path):
+    csvf = stand_csv(tmp_path / "stand.csv", [1e-4, 1e-3, 1e-2], [60.0, 70.0, 80.0])
+    before = csvf.read_text()
+    r = cli("calibrate", csvf, "-o", csvf)
+    assert r.exit_code == 2 and "input file" in r.stderr and csvf.read_text() == before
+    r = cli("calibrate", tmp_path / "none.csv", "-o", tmp_path / "c.toml")
+    assert r.exit_code == 2 and "does not exist" in r.stderr
+    r = cli("calibrate", csvf, "-o", tmp_path / "no" / "c.toml")
+    assert r.exit_code == 2 and "does not exist" in r.stderr
+
+
+def test_predict_refuses_a_malformed_calibration_file(cli, tmp_path):
+    bad = tmp_path / "cal.toml"
+    bad.write_text("[calibration]\nslope_dB_per_decade = -3.0\n")
+    r = cli("predict", "--calibration", bad, "--speed-rpm", "800")
+    assert r.exit_code == 2 and "calibration.slope_dB_per_decade=-3.0" in r.stderr
+    bad.write_text("[engine]\nspeed_rpm = 800\n")
+    r = cli("predict", "--calibration", bad, "--speed-rpm", "800")
+    assert r.exit_code == 2 and "no [calibration] table" in r.stderr

@@ -115,11 +115,11 @@ def test_pitch_deviation_repeats_each_revolution():
     # consecutive teeth differ by the single-pitch deviation (mean removed)
     np.testing.assert_allclose(np.diff(pos), (f - f.mean())[1:], atol=1e-18)
     for th in (0.1, 1.3, 4.0):
-        a, da = K.pitch_error(pos, 40, 40.0, th)
-        b, db = K.pitch_error(pos, 40, 40.0, th + 2 * math.pi)  # one loose-gear revolution later
+        a, da = K.pitch_error(pos[None, :], 0, 40, 40.0, th)
+        b, db = K.pitch_error(pos[None, :], 0, 40, 40.0, th + 2 * math.pi)  # one loose-gear revolution later
         assert a == pytest.approx(b, abs=1e-15) and da == pytest.approx(db, abs=1e-12)
     for k in range(40):
-        assert K.pitch_error(pos, 40, 40.0, 2 * math.pi * k / 40 + 1e-12)[0] == pytest.approx(pos[k], abs=1e-12)
+        assert K.pitch_error(pos[None, :], 0, 40, 40.0, 2 * math.pi * k / 40 + 1e-12)[0] == pytest.approx(pos[k], abs=1e-12)
 
 
 # --------------------------------------------------------------------------- #

@@ -86,7 +86,8 @@ G_OMEGA4 = 11  # nominal loose-gear speed [rad/s]
 G_Z4 = 12  # teeth of the loose gear
 G_NPITCH = 13  # 0 (no pitch deviations) or z4
 G_VARY = 14  # 1: time-varying mesh stiffness (mesh-switch events)
-N_G = 15
+G_HC = 15  # first step after entering contact [s] (a fraction of the contact period)
+N_G = 16
 
 # event kinds recorded
 EV_DRIVE_IN = 1
@@ -158,21 +159,23 @@ def clutch_stage_of(phi, phi1):
 def table_value(table, period, theta):
     """Periodic linear interpolation of a uniform table over one ``period`` [rad]."""
     n = table.size
-    u = (theta % period) / period * n
-    i = int(math.floor(u))
+    u = theta / period
+    u = (u - math.floor(u)) * n
+    i = int(u)
     f = u - i
-    i = i % n
+    if i >= n:
+        i -= n
     j = i + 1
-    if j == n:
+    if j >= n:
         j = 0
     return table[i] + f * (table[j] - table[i])
 
 
 @njit(cache=True)
-def pitch_error(pit_row, npitch, z4, theta4):
-    """Transmission error of the loose gear's teeth at loose-gear angle ``theta4`` [rad].
+def pitch_error(pit, g, npitch, z4, theta4):
+    """Transmission error of loose gear ``g``'s teeth at its angle ``theta4`` [rad].
 
-    Linear interpolation between the per-tooth flank positions ``pit_row[k]`` [m]
+    Linear interpolation between the per-tooth flank positions ``pit[g, k]`` [m]
     (tooth k at 2 pi k / z4).  Returns (x_er [m], d x_er / d theta4 [m/rad]).
     """
     if npitch == 0:
@@ -184,8 +187,19 @@ def pitch_error(pit_row, npitch, z4, theta4):
     j = i + 1
     if j == npitch:
         j = 0
-    d = pit_row[j] - pit_row[i]
-    return pit_row[i] + f * d, d * z4 / (2.0 * math.pi)
+    d = pit[g, j] - pit[g, i]
+    return pit[g, i] + f * d, d * z4 / (2.0 * math.pi)
+
+
+@njit(cache=True)
+def smooth_sign(v, v0):
+    """tanh(v / v0), exactly +-1 beyond |v| = 20 v0 (where tanh rounds to +-1)."""
+    u = v / v0
+    if u > 20.0:
+        return 1.0
+    if u < -20.0:
+        return -1.0
+    return math.tanh(u)
 
 
 @njit(cache=True)
@@ -241,13 +255,13 @@ def rhs(t, y, modes, p, gp, table, pit, dy, aux):
     else:
         hc = p[P_HC2]
         cc = p[P_CC2]
-    fr = hc * math.tanh(vc / p[P_V0])
+    fr = hc * smooth_sign(vc, p[P_V0])
     tc = kc + fr + cc * vc
     # shaft
     ts = p[P_KS] * (ph2 - ph3) + p[P_CS] * (w2 - w3)
     # input-gear drag on the absolute speed
     w3abs = om + w3
-    td3 = p[P_TD3] * math.tanh(w3abs / p[P_VDRAG]) + p[P_CH3] * w3abs
+    td3 = p[P_TD3] * smooth_sign(w3abs, p[P_VDRAG]) + p[P_CH3] * w3abs
     diss = fr * vc + cc * vc * vc + p[P_CS] * (w2 - w3) * (w2 - w3) + td3 * w3abs
     mesh_t3 = 0.0
     theta3 = om * t + ph3
@@ -258,7 +272,7 @@ def rhs(t, y, modes, p, gp, table, pit, dy, aux):
         ph4 = y[3 + g]
         w4 = y[nq + 3 + g]
         w4abs = om4 + w4
-        xer, dxer = pitch_error(pit[g], int(gp[g, G_NPITCH]), gp[g, G_Z4], om4 * t + ph4)
+        xer, dxer = pitch_error(pit, g, int(gp[g, G_NPITCH]), gp[g, G_Z4], om4 * t + ph4)
         x = r3 * ph3 - r4 * ph4 - xer
         xd = r3 * w3 - r4 * w4 - dxer * w4abs
         m = modes[1 + g]
@@ -270,7 +284,7 @@ def rhs(t, y, modes, p, gp, table, pit, dy, aux):
         else:
             wf = 0.0
             dmesh = 0.0
-        td4 = gp[g, G_TD] * math.tanh(w4abs / p[P_VDRAG]) + gp[g, G_CH] * w4abs
+        td4 = gp[g, G_TD] * smooth_sign(w4abs, p[P_VDRAG]) + gp[g, G_CH] * w4abs
         dy[3 + g] = w4
         dy[nq + 3 + g] = ((r4 + dxer) * wf - td4) / gp[g, G_I4]
         mesh_t3 += r3 * wf
@@ -345,7 +359,7 @@ def event_values(t, q, modes, bnext, p, gp, pit, gv):
         b = gp[g, G_B]
         om4 = gp[g, G_OMEGA4]
         ph4 = q[3 + g]
-        xer, _d = pitch_error(pit[g], int(gp[g, G_NPITCH]), gp[g, G_Z4], om4 * t + ph4)
+        xer, _d = pitch_error(pit, g, int(gp[g, G_NPITCH]), gp[g, G_Z4], om4 * t + ph4)
         x = r3 * ph3 - r4 * ph4 - xer
         m = modes[1 + g]
         if b <= 0.0:  # no dead zone: the flank changes at x = 0 without free flight
@@ -424,7 +438,7 @@ def _apply_event(i, t, y, modes, bnext, p, gp, pit, aux, acc, E_t, E_kind, E_gea
         ph3, w3, _a = _presc(t, p)
     ph4 = y[3 + g]
     w4 = y[nq + 3 + g]
-    xer, dxer = pitch_error(pit[g], int(gp[g, G_NPITCH]), gp[g, G_Z4], om4 * t + ph4)
+    xer, dxer = pitch_error(pit, g, int(gp[g, G_NPITCH]), gp[g, G_Z4], om4 * t + ph4)
     x = r3 * ph3 - r4 * ph4 - xer
     xd = r3 * w3 - r4 * w4 - dxer * (om4 + w4)
     if kind == 2:  # mesh stiffness switch: record the work of the stiffness change
@@ -692,7 +706,11 @@ def integrate(
                 ne = _apply_event(j, t, y, modes, bnext, p, gp, pit, aux, acc,
                                   E_t, E_kind, E_gear, E_v, E_crank, E_imp, E_dis, ne)
             fsal = False
-            # keep the step size: the next step starts at a boundary of a smooth law
+            # entering a contact: start with a step resolving the contact oscillation
+            if found >= 2 and (found - 2) % 3 != 2:
+                g = (found - 2) // 3
+                if modes[1 + g] != 0:
+                    h = min(h, gp[g, G_HC])
         else:
             for i in range(n):
                 K[0, i] = K[6, i]

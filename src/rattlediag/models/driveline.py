@@ -277,6 +277,7 @@ def build_system(
         row[K.G_KLO], row[K.G_KHI], row[K.G_CG] = k_lo, k_hi, cg
         row[K.G_TD], row[K.G_CH] = g.drag_torque_Nm, g.drag_coefficient_Nm_s_per_rad
         row[K.G_Z3], row[K.G_FHI], row[K.G_OMEGA4], row[K.G_Z4] = g.teeth_driver, f_hi, om4, g.teeth_loose
+        row[K.G_HC] = 0.05 * 2.0 * math.pi * math.sqrt(m_e / k_hi)
         vary = g.mesh_stiffness_ratio > 1.0 and 0.0 < f_hi
         row[K.G_VARY] = 1.0 if vary else 0.0
         if not vary:
@@ -597,7 +598,7 @@ def _initial_state(sysm: DrivelineSystem):
     ph3 = y[2]
     for g in range(G):
         r3, r4 = gp[g, K.G_R3], gp[g, K.G_R4]
-        td4 = gp[g, K.G_TD] * math.tanh(gp[g, K.G_OMEGA4] / p[K.P_VDRAG]) + gp[g, K.G_CH] * gp[g, K.G_OMEGA4]
+        td4 = gp[g, K.G_TD] * K.smooth_sign(gp[g, K.G_OMEGA4], p[K.P_VDRAG]) + gp[g, K.G_CH] * gp[g, K.G_OMEGA4]
         w = td4 / r4
         # mesh level at t = 0
         pc = gp[g, K.G_Z3] * ph3 / (2.0 * math.pi)
@@ -629,7 +630,7 @@ def _initial_state(sysm: DrivelineSystem):
                 v_sep = sysm.initial_separation_m_s
         ph4 = 0.0
         for _ in range(3):  # x_er depends (weakly) on phi4
-            xer, _d = K.pitch_error(sysm.pit[g], int(gp[g, K.G_NPITCH]), gp[g, K.G_Z4], ph4)
+            xer, _d = K.pitch_error(sysm.pit, g, int(gp[g, K.G_NPITCH]), gp[g, K.G_Z4], ph4)
             ph4 = (r3 * ph3 - xer - x) / r4
         y[3 + g] = ph4
         y[nq + 3 + g] = (r3 * w3 + v_sep) / r4
@@ -673,7 +674,7 @@ def _energy_stored(sysm: DrivelineSystem, y: np.ndarray, modes: np.ndarray, t: f
     e += 0.5 * p[K.P_KS] * (y[1] - y[2]) ** 2
     for g in range(G):
         r3, r4 = gp[g, K.G_R3], gp[g, K.G_R4]
-        xer, _d = K.pitch_error(sysm.pit[g], int(gp[g, K.G_NPITCH]), gp[g, K.G_Z4], gp[g, K.G_OMEGA4] * t + y[3 + g])
+        xer, _d = K.pitch_error(sysm.pit, g, int(gp[g, K.G_NPITCH]), gp[g, K.G_Z4], gp[g, K.G_OMEGA4] * t + y[3 + g])
         x = r3 * y[2] - r4 * y[3 + g] - xer
         f = K.dead_zone(x, modes[1 + g], gp[g, K.G_B])
         k = gp[g, K.G_KHI] if modes[1 + G + g] == 1 else gp[g, K.G_KLO]

@@ -342,10 +342,13 @@ class ImpactResult:
         return 1.0 / self.params.omega_rad_s if self.params is not None else 1.0
 
     def impacts_list(self, limit: int | None = None) -> list[dict]:
-        """The SPEC ``impacts`` list (t_s, cycle, phase_deg, flank, speed_rel, sticks)."""
+        """The SPEC ``impacts`` list (t_s, cycle, phase_deg, flank, speed_rel, sticks).
+
+        A physical run adds ``speed_m_s``, ``impulse_N_s`` and ``energy_J``.
+        """
         n = self.impact_tau.size if limit is None else min(limit, self.impact_tau.size)
         ts = self.time_scale_s
-        return [
+        out = [
             {
                 "t_s": float(self.impact_tau[i] * ts),
                 "cycle": int(self.impact_cycle[i]),
@@ -356,6 +359,13 @@ class ImpactResult:
             }
             for i in range(n)
         ]
+        if self.params is not None:  # physical run: the SI values as well
+            ev = self.events
+            for i, d in enumerate(out):
+                d["speed_m_s"] = float(ev.speed_m_s[i])
+                d["impulse_N_s"] = float(ev.impulse_N_s[i])
+                d["energy_J"] = float(ev.energy_J[i])
+        return out
 
     def to_dict(self, *, max_impacts: int | None = None) -> dict:
         """SPEC JSON of ``simulate --model impact``."""

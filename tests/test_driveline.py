@@ -423,3 +423,31 @@ def test_non_positive_duration_and_speed():
         D.simulate(config.default(), duration_s=-1.0)
     with pytest.raises(ParameterError, match="speed-rpm"):
         D.simulate(config.default(), duration_s=0.1, speed_rpm=0.0)
+
+
+def test_free_flight_crossing_time_is_located_exactly():
+    """Free flight under constant drag (house style §2.10): leaving the drive flank at speed v,
+    the gap closes again at t* = 2 v / a with a = R2 / m2 = T_d r4 / I4, and the impact speed is v;
+    with a larger v the back flank is reached at t_b = (v - sqrt(v^2 - 2 a b)) / a."""
+    cfg = config.replace(config.default(), "driveline.impact_speed_min_m_s", 0.0)
+    cfg = _gear(cfg, drag_coefficient_Nm_s_per_rad=0.0, mesh_stiffness_ratio=1.0)
+    g = cfg.loose_gears[0]
+    r4 = from_config(g).base_radius_loose_m
+    a = g.drag_torque_Nm * r4 / g.inertia_kg_m2  # relative deceleration [m/s^2]
+    b = g.backlash_m
+    drive = {"amplitude_m": 1e-15, "frequency_Hz": 10.0}  # an input gear at rest (to 1e-15 m)
+    v = 0.8 * math.sqrt(2 * a * b)  # turns back before the back flank
+    res = D.simulate(cfg, duration_s=2 * v / a + 1e-3, transient_s=0.0, sample_rate_Hz=1000.0,
+                     prescribed_input={**drive, "separation_speed_m_s": v})
+    ev = res.events[0]
+    assert ev.flank[0] == 1
+    assert ev.t_s[0] == pytest.approx(2 * v / a, abs=1e-11)  # s: the event is located to ~1e-12 s
+    assert ev.speed_m_s[0] == pytest.approx(v, rel=1e-9)
+    v = 1.5 * math.sqrt(2 * a * b)  # reaches the back flank
+    res = D.simulate(cfg, duration_s=0.01, transient_s=0.0, sample_rate_Hz=1000.0,
+                     prescribed_input={**drive, "separation_speed_m_s": v})
+    ev = res.events[0]
+    t_b = (v - math.sqrt(v * v - 2 * a * b)) / a
+    assert ev.flank[0] == -1
+    assert ev.t_s[0] == pytest.approx(t_b, abs=1e-11)
+    assert ev.speed_m_s[0] == pytest.approx(math.sqrt(v * v - 2 * a * b), rel=1e-9)

@@ -98,8 +98,10 @@ def _write_outputs(res, cfg, folder: Path, doc: dict) -> list[str]:
         header += [f"{name}_angle_rad", f"{name}_velocity_rad_s", f"{name}_acceleration_rad_s2"]
         cols += [res.angle_rad[i], res.velocity_rad_s[i], res.acceleration_rad_s2[i]]
     for g, name in enumerate(res.gear_names):
-        header += [f"{name}_mesh_displacement_m", f"{name}_gap_fraction", f"{name}_mesh_force_N", f"{name}_contact"]
-        cols += [res.mesh_displacement_m[g], res.gap_fraction[g], res.mesh_force_N[g], res.contact_state[g]]
+        header += [f"{name}_mesh_displacement_m", f"{name}_gap_fraction", f"{name}_mesh_velocity_m_s",
+                   f"{name}_mesh_force_N", f"{name}_contact"]
+        cols += [res.mesh_displacement_m[g], res.gap_fraction[g], res.mesh_velocity_m_s[g], res.mesh_force_N[g],
+                 res.contact_state[g]]
     mat = np.column_stack([np.asarray(c, dtype=float) for c in cols])
     icontact = [k for k, h in enumerate(header) if h.endswith("_contact")]
 

@@ -21,22 +21,21 @@ def plot_phase_plane(res, *, gear: int | None = None, ax=None, path=None):
     """Relative mesh motion in the phase plane with the backlash band (paper Fig. 8).
 
     Horizontal: position in the backlash ``-x`` [mm] (0 drive flank, ``b`` back flank);
-    vertical: relative velocity [m/s] (finite differences of the history).
+    vertical: relative velocity -x' [m/s] (positive: moving towards the back flank).
     """
     g = res.selected if gear is None else gear
     fig = None
     if ax is None:
         fig, ax = new_figure(figsize=(7.0, 5.0))
     x = -res.mesh_displacement_m[g]
-    t = res.t_s
-    v = np.gradient(x, t) if t.size > 1 else np.zeros_like(x)
+    v = -res.mesh_velocity_m_s[g]
     b = res.backlash_m[g]
     ax.axvspan(0.0, b * 1e3, color="0.92", label="backlash")
     ax.axvline(0.0, color="k", lw=0.8)
     ax.axvline(b * 1e3, color="k", lw=0.8)
     ax.plot(x * 1e3, v, lw=0.5, color="C0")
     ax.set_xlabel("relative displacement in the backlash -x [mm] (0: drive flank)")
-    ax.set_ylabel("relative velocity [m/s]")
+    ax.set_ylabel("relative velocity -x' [m/s]")
     ax.set_title(f"phase plane, gear {res.gear_names[g]!r}, {res.speed_rpm:g} rpm ({res.regime})")
     ax.legend(loc="upper right")
     return _finish(fig, ax, path) if fig is not None else ax

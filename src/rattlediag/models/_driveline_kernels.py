@@ -493,7 +493,7 @@ def _apply_event(i, t, y, modes, bnext, p, gp, pit, aux, acc, E_t, E_kind, E_gea
 @njit(cache=True)
 def integrate(
     t, t_end, y, modes, bnext, h, p, gp, table, pit, atol, rtol,
-    fs, t_rec0, k_next, n_samples, H_q, H_v, H_a, H_x, H_w, H_c,
+    fs, t_rec0, k_next, n_samples, H_q, H_v, H_a, H_x, H_xv, H_w, H_c,
     E_t, E_kind, E_gear, E_v, E_crank, E_imp, E_dis, acc, max_steps,
 ):
     """Integrate from ``t`` to ``t_end`` in place (``y``, ``modes``, ``bnext``, ``acc``).
@@ -673,6 +673,7 @@ def integrate(
                     H_a[i, k_next] = dys[nq + i]
                 for g in range(G):
                     H_x[g, k_next] = aux[3 * g]
+                    H_xv[g, k_next] = aux[3 * g + 2]
                     H_w[g, k_next] = aux[3 * g + 1]
                     H_c[g, k_next] = modes[1 + g]
             k_next += 1

@@ -380,6 +380,8 @@ class DrivelineResult:
         Vibratory angle, speed and acceleration of every inertia.
     mesh_displacement_m : ndarray, shape (n_gears, n)
         x = r3 phi3 - r4 phi4 - x_er: > 0 drive-flank contact, < -b back flank.
+    mesh_velocity_m_s : ndarray, shape (n_gears, n)
+        Relative velocity x' on the line of action [m/s].
     mesh_force_N : ndarray, shape (n_gears, n)
         Mesh force W [N].
     contact_state : ndarray of int8, shape (n_gears, n)
@@ -412,6 +414,7 @@ class DrivelineResult:
     velocity_rad_s: np.ndarray
     acceleration_rad_s2: np.ndarray
     mesh_displacement_m: np.ndarray
+    mesh_velocity_m_s: np.ndarray
     mesh_force_N: np.ndarray
     contact_state: np.ndarray
     backlash_m: np.ndarray
@@ -625,7 +628,7 @@ def _initial_state(sysm: DrivelineSystem):
         if presc:
             ph3, w3, _a = K._presc(0.0, p)
             if sysm.initial_separation_m_s > 0 and b > 0:
-                x = -1e-9 * b
+                x = -1e-12 * b  # just inside the gap
                 modes[1 + g] = 0
                 v_sep = sysm.initial_separation_m_s
         ph4 = 0.0
@@ -732,6 +735,7 @@ def simulate_system(
     H_v = np.zeros((nq, n_samp))
     H_a = np.zeros((nq, n_samp))
     H_x = np.zeros((G, n_samp))
+    H_xv = np.zeros((G, n_samp))
     H_w = np.zeros((G, n_samp))
     H_c = np.zeros((G, n_samp), dtype=np.int8)
     cap = 1 << 15
@@ -755,7 +759,7 @@ def simulate_system(
             budget = int(max_steps_per_s * (mark - t)) + 1000
             st, t, h, k_next, ne, ns, nr = K.integrate(
                 t, mark, y, modes, bnext, h, p, gp, sysm.table, sysm.pit, sysm.atol, sysm.rtol,
-                sample_rate_Hz, transient_s, k_next, n_samp, H_q, H_v, H_a, H_x, H_w, H_c,
+                sample_rate_Hz, transient_s, k_next, n_samp, H_q, H_v, H_a, H_x, H_xv, H_w, H_c,
                 *bufs, acc, budget,
             )
             n_steps += ns
@@ -868,7 +872,8 @@ def simulate_system(
              "mesh_switches": int(acc[2]), "contact_events": int(E_t.size)}
     return DrivelineResult(
         speed_rpm=sysm.speed_rpm, t_s=t_s, dof_names=DOF_BASE + sysm.gear_names, angle_rad=H_q,
-        velocity_rad_s=H_v, acceleration_rad_s2=H_a, mesh_displacement_m=H_x, mesh_force_N=H_w,
+        velocity_rad_s=H_v, acceleration_rad_s2=H_a, mesh_displacement_m=H_x, mesh_velocity_m_s=H_xv,
+        mesh_force_N=H_w,
         contact_state=H_c, backlash_m=gp[:, K.G_B].copy(), events=tuple(events), regime=regimes[sel],
         gear_regimes=tuple(regimes), period_cycles=periods[sel], contact_fraction=fracs[sel],
         gear_contact_fractions=tuple(fracs), groups=groups, energy=energy, t_start_s=transient_s,

@@ -11,12 +11,16 @@ includes the function arguments and the package version.
 from __future__ import annotations
 
 import os
+import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
 from .errors import ParameterError
 
-__all__ = ["speed_cases", "run", "default_jobs"]
+__all__ = ["speed_cases", "run", "default_jobs", "POOL_STARTUP_S"]
+
+POOL_STARTUP_S = 1.5
+"""Rough cost of starting joblib's process pool (workers import numpy, scipy, numba caches) [s]."""
 
 
 def speed_cases(cfg, speeds_rpm: Sequence[float]) -> list:
@@ -64,7 +68,10 @@ def run(
     cases : sequence of tuple
         Positional arguments of each call.
     n_jobs : int, optional
-        Local workers (default :func:`default_jobs`); 1 runs in this process.
+        Local workers; 1 runs in this process. Default (None): cases run here one by one and
+        are timed; once two have run and the rest would take more than twice the pool start-up
+        (:data:`POOL_STARTUP_S`) at the pace of the last one, the rest go to
+        :func:`default_jobs` workers.
     scheduler : str, optional
         Address of a Dask scheduler (``tcp://host:port``): run through joblib's Dask backend
         on that cluster instead of local processes.
@@ -117,16 +124,32 @@ def run(
         finally:
             client.close()
 
-    jobs = default_jobs(total) if n_jobs is None else min(n_jobs, total)
+    out = []
+    start = 0
+    if n_jobs is None:
+        # auto: run cases here while the rest, at the pace of the last one (the first carries the
+        # one-off imports and JIT loads), would take less than twice the pool start-up
+        jobs = 1
+        while start < total:
+            t = time.perf_counter()
+            out.append(f(*cases[start]))
+            start += 1
+            _report(start)
+            rest = (time.perf_counter() - t) * (total - start)
+            if start >= 2 and rest > 2.0 * POOL_STARTUP_S and total - start >= 2:
+                jobs = default_jobs(total - start)
+                break
+        if start == total:
+            return out
+    else:
+        jobs = min(n_jobs, total)
     if jobs == 1:
-        out = []
-        for i, c in enumerate(cases, start=1):
+        for i, c in enumerate(cases[start:], start=start + 1):
             out.append(f(*c))
             _report(i)
         return out
-    out = []
-    gen = Parallel(n_jobs=jobs, return_as="generator", backend="loky")(delayed(f)(*c) for c in cases)
-    for i, r in enumerate(gen, start=1):
+    gen = Parallel(n_jobs=jobs, return_as="generator", backend="loky")(delayed(f)(*c) for c in cases[start:])
+    for i, r in enumerate(gen, start=start + 1):
         out.append(r)
         _report(i)
     return out

@@ -313,6 +313,7 @@ def test_default_configuration_rattles_at_idle():
         assert np.all(np.isfinite(a))
     # the governed idle holds the mean speed: the flywheel drift over the window is < 1 % of a revolution
     assert abs(res.angle_rad[0, -1] - res.angle_rad[0, 0]) < 0.01 * 2 * math.pi
+    _assert_contact_state_consistent(res)
 
 
 def test_zero_backlash_gives_no_impacts():
@@ -451,3 +452,50 @@ def test_free_flight_crossing_time_is_located_exactly():
     assert ev.flank[0] == -1
     assert ev.t_s[0] == pytest.approx(t_b, abs=1e-11)
     assert ev.speed_m_s[0] == pytest.approx(math.sqrt(v * v - 2 * a * b), rel=1e-9)
+
+
+def _assert_contact_state_consistent(res, tol_m=1e-12):
+    """No missed contact event: the contact state of every sample matches its position x."""
+    for g in range(res.mesh_displacement_m.shape[0]):
+        x, s, b = res.mesh_displacement_m[g], res.contact_state[g], res.backlash_m[g]
+        assert np.all(x[s == 1] > -tol_m)
+        assert np.all(x[s == -1] < -b + tol_m)
+        free = s == 0
+        assert np.all((x[free] < tol_m) & (x[free] > -b - tol_m))
+
+
+def test_energy_and_contact_logic_with_pitch_errors_and_two_gears(rng):
+    cfg = config.default()
+    g0 = dataclasses.replace(cfg.loose_gears[0], pitch_deviation_m=tuple(rng.normal(0, 4e-6, 40)))
+    g1 = dataclasses.replace(g0, name="4th", teeth_driver=25, teeth_loose=35, inertia_kg_m2=6e-4,
+                             pitch_deviation_m=tuple(rng.normal(0, 4e-6, 35)), restitution=0.7)
+    cfg = dataclasses.replace(cfg, loose_gears=(g0, g1))
+    res = D.simulate(cfg, duration_s=0.4, transient_s=0.4, sample_rate_Hz=20000.0)
+    e = res.energy
+    # the pitch errors enter conservatively (the x_er' torque term): the identity still closes
+    assert abs(e["balance_error_J"]) < 1e-6 * e["engine_work_J"]  # J
+    _assert_contact_state_consistent(res)
+    assert all(len(ev) > 0 for ev in res.events)
+
+
+@pytest.mark.slow
+def test_random_configurations_keep_invariants():
+    """Property check over random gear parameters: finite results, contact state consistent
+    with the position, energy identity, contact fractions summing to 1."""
+    hyp = pytest.importorskip("hypothesis")
+    st = hyp.strategies
+
+    @hyp.settings(max_examples=8, deadline=None, derandomize=True)
+    @hyp.given(e=st.floats(0.0, 0.95), drag=st.floats(0.005, 0.5), backlash=st.floats(3e-5, 3e-4),
+               inertia=st.floats(2e-4, 3e-3), scale=st.floats(0.05, 1.0))
+    def check(e, drag, backlash, inertia, scale):
+        cfg = _gear(config.default(), restitution=e, drag_torque_Nm=drag, backlash_m=backlash,
+                    inertia_kg_m2=inertia)
+        res = D.simulate(cfg, duration_s=0.25, transient_s=0.25, sample_rate_Hz=10000.0, torque_scale=scale)
+        assert np.all(np.isfinite(res.mesh_force_N)) and np.all(np.isfinite(res.angle_rad))
+        _assert_contact_state_consistent(res)
+        assert abs(res.energy["balance_error_J"]) < 1e-5 * res.energy["engine_work_J"]
+        assert sum(res.contact_fraction.values()) == pytest.approx(1.0, abs=1e-12)
+        assert np.all(res.events[0].speed_m_s >= cfg.driveline.impact_speed_min_m_s)
+
+    check()

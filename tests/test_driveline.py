@@ -499,3 +499,27 @@ def test_random_configurations_keep_invariants():
         assert np.all(res.events[0].speed_m_s >= cfg.driveline.impact_speed_min_m_s)
 
     check()
+
+
+def test_two_sided_orbit_converges_to_the_impact_model_as_the_mesh_stiffens():
+    """REFERENCE §1.5(d)/oracle 8: Gamma = 3, eta = 2, e = 0.6, period 1 with 3 impacts per cycle:
+    back 141.0277 deg (+1.398037), drive 246.6852 deg (-1.835180), drive 349.0338 deg (-0.871854).
+    The penalty contact lasts t_c ~ k^-1/2; the error shrinks with it."""
+    oracle_phase = np.array([246.6852, 349.0338, 141.0277])
+    oracle_speed = np.array([1.835180, 0.871854, 1.398037])
+    worst = []
+    for k, speed_rtol, phase_tol in ((3e8, 0.01, 0.5), (3e10, 5e-4, 0.06)):
+        cfg, v0 = _prescribed(3.0, 0.6, 2.0, k=k)
+        res = D.simulate(cfg, duration_s=0.12, transient_s=1.0, sample_rate_Hz=2000.0,
+                         prescribed_input={"amplitude_m": X1, "frequency_Hz": FIRING_HZ_800})
+        ev = res.events[0]
+        assert res.regime == "double_sided" and res.period_cycles == 1
+        ph = _phase_deg(res, ev)
+        assert len(ev) == pytest.approx(3 * 0.12 * FIRING_HZ_800, abs=1)  # 3 impacts per cycle
+        order = np.argsort(np.mod(ph[:3] - 200.0, 360.0))  # drive 246, drive 349, back 141
+        ph3, v3, f3 = ph[:3][order], ev.speed_m_s[:3][order] / v0, ev.flank[:3][order]
+        assert list(f3) == [1, 1, -1]
+        np.testing.assert_allclose(v3, oracle_speed, rtol=speed_rtol)
+        np.testing.assert_allclose(ph3, oracle_phase, atol=phase_tol)  # deg
+        worst.append(np.max(np.abs(ph3 - oracle_phase)))
+    assert worst[1] < worst[0] / 3  # at least sqrt(100)/3: the contact-duration error shrinks

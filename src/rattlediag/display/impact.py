@@ -52,7 +52,8 @@ def plot_phase_plane(res, ax=None):
     if ax is None:
         _, ax = new_figure(figsize=(6.0, 4.5))
     tr = res.trajectory
-    ax.plot(tr["zeta"], tr["zeta_dot"], color="C0", lw=0.8)
+    z, u = _with_jumps(res, tr)
+    ax.plot(z, u, color="C0", lw=0.8)
     ax.axvline(0.0, color="0.3", lw=1.0)
     if np.isfinite(res.eta):
         ax.axvline(res.eta, color="0.6", lw=1.0)
@@ -60,6 +61,24 @@ def plot_phase_plane(res, ax=None):
     ax.set_ylabel("relative velocity zeta' [X1 omega]")
     ax.set_title("relative phase plane")
     return ax
+
+
+def _with_jumps(res, tr):
+    """Phase-plane curve with the exact pre/post-impact states inserted and the jumps left open."""
+    tau, z, u = tr["tau"], tr["zeta"], tr["zeta_dot"]
+    sel = (res.impact_tau > tau[0]) & (res.impact_tau < tau[-1])
+    ti = res.impact_tau[sel]
+    if ti.size == 0:
+        return z, u
+    fl = res.impact_flank[sel]
+    sp = res.impact_speed[sel]
+    zf = np.where(fl > 0, 0.0, res.eta)
+    u_pre = np.where(fl > 0, -sp, sp)
+    u_post = np.where(res.impact_sticks[sel], 0.0, -res.restitution * u_pre)
+    idx = np.searchsorted(tau, ti)
+    zz = np.insert(z, np.repeat(idx, 3), np.column_stack([zf, np.full_like(zf, np.nan), zf]).ravel())
+    uu = np.insert(u, np.repeat(idx, 3), np.column_stack([u_pre, np.full_like(zf, np.nan), u_post]).ravel())
+    return zz, uu
 
 
 def plot_impact_map(res, ax=None):

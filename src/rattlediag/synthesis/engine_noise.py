@@ -92,9 +92,14 @@ class EngineNoise:
 
         t = self.t0 + (self.n_done + np.arange(n)) / self.fs
         self.n_done += n
-        harm = np.zeros(n)
-        for f, a, ph in zip(self.fk, self.ak, self.phk):
-            harm += a * np.sin(2 * math.pi * f * t + ph)
+        # sum_k a_k sin(k theta + phi_k) = Im(sum_k c_k z^k), z = exp(i theta), by Horner's rule
+        z = np.exp(2j * math.pi * np.mod(self.ff * t, 1.0))
+        c = self.ak * np.exp(1j * self.phk)
+        acc = np.full(n, c[-1], dtype=complex)
+        for ck in c[-2::-1]:
+            acc *= z
+            acc += ck
+        harm = (acc * z).imag
         noise, self.zi = signal.sosfilt(self.sos, self.rng.standard_normal(n), zi=self.zi)
         env = _FLOOR + np.exp(_KAPPA * (np.cos(2 * math.pi * self.ff * t) - 1.0))
         return self.g_harm * harm + self.g_noise * noise * env

@@ -92,7 +92,8 @@ def prepare_sources(events, path, *, fs: float, t0_s: float, restitution: float 
         else:
             amp = np.sign(flank) * np.asarray(ev.impulse_N_s, dtype=float)
         u = (np.asarray(ev.t_s, dtype=float) - t0_s) * fs
-        out.append(Source(u=u, amp=amp, tc=tc, restitution=e, count=len(ev)))
+        order = np.argsort(u, kind="stable")  # blocks find their impacts by bisection
+        out.append(Source(u=u[order], amp=np.asarray(amp)[order], tc=tc, restitution=e, count=len(ev)))
     return out
 
 
@@ -104,6 +105,23 @@ def _check_render_args(fs, duration_s) -> tuple[float, int]:
     if not (math.isfinite(d) and d > 0):
         raise ParameterError(f"duration_s={duration_s!r} must be > 0")
     return fs, int(round(d * fs))
+
+
+def _window(src: Source, fs: float, b0: int, n: int):
+    """Impacts of ``src`` whose contact overlaps samples ``b0..b0+n-1``, and their sample grid.
+
+    Returns ``(u, amp, nn)`` with ``nn`` of shape (k, ceil(tc fs) + 1) the candidate samples, or None.
+    """
+    lo, hi = np.searchsorted(src.u, [b0 - src.tc * fs - 1.0, b0 + n])
+    if hi <= lo:
+        return None
+    u, a = src.u[lo:hi], src.amp[lo:hi]
+    keep = (np.ceil(u) < b0 + n) & (u + src.tc * fs > b0) & (a != 0)
+    if not np.any(keep):
+        return None
+    u, a = u[keep], a[keep]
+    m = int(math.ceil(src.tc * fs)) + 1
+    return u, a, np.ceil(u)[:, None] + np.arange(m)[None, :]
 
 
 # --------------------------------------------------------------------------- modal rendering
@@ -151,19 +169,17 @@ def _modal_blocks(sources: Sequence[Source], path: ModalPath, fs: float, n_total
             out += yk.imag
         # samples during contact, in closed form
         for src in direct:
-            m = int(math.ceil(src.tc * fs)) + 1
-            first = np.ceil(src.u)
-            sel = (first < b0 + n) & (src.u + src.tc * fs > b0) & (src.amp != 0)
-            if not np.any(sel):
+            w = _window(src, fs, b0, n)
+            if w is None:
                 continue
-            nn = first[sel, None] + np.arange(m)[None, :]
-            tau = (nn - src.u[sel, None]) / fs
+            u, a, nn = w
+            tau = (nn - u[:, None]) / fs
             ok = (tau >= 0) & (tau < src.tc) & (nn >= b0) & (nn < b0 + n)
             if not np.any(ok):
                 continue
             tt = tau[ok][:, None]
             y = np.sum((g[None, :] * np.exp(s[None, :] * tt) * pulse_integral(tt, s[None, :], src.tc)).imag, axis=1)
-            amp = np.broadcast_to(src.amp[sel, None], tau.shape)[ok]
+            amp = np.broadcast_to(a[:, None], tau.shape)[ok]
             np.add.at(out, (nn[ok] - b0).astype(np.int64), amp * y)
         yield out
 
@@ -173,15 +189,13 @@ def _force_block(sources: Sequence[Source], fs: float, b0: int, n: int) -> np.nd
     """Sampled contact force [N] on samples b0..b0+n-1 (``f = J (pi/(2 tc)) sin(pi tau/tc)``)."""
     out = np.zeros(n)
     for src in sources:
-        m = int(math.ceil(src.tc * fs)) + 1
-        first = np.ceil(src.u)
-        sel = (first < b0 + n) & (src.u + src.tc * fs > b0)
-        if not np.any(sel):
+        w = _window(src, fs, b0, n)
+        if w is None:
             continue
-        nn = first[sel, None] + np.arange(m)[None, :]
-        tau = (nn - src.u[sel, None]) / fs
+        u, a, nn = w
+        tau = (nn - u[:, None]) / fs
         ok = (tau >= 0) & (tau < src.tc) & (nn >= b0) & (nn < b0 + n)
-        f = (math.pi / (2 * src.tc)) * np.sin(math.pi * tau / src.tc) * src.amp[sel, None]
+        f = (math.pi / (2 * src.tc)) * np.sin(math.pi * tau / src.tc) * a[:, None]
         np.add.at(out, (nn[ok] - b0).astype(np.int64), f[ok])
     return out
 

@@ -168,3 +168,19 @@ def test_bad_inputs_are_refused_with_the_value():
         levels.spl_time(np.ones(10), FS, time_weighting="impulse")
     with pytest.raises(ParameterError, match="at least one sample"):
         levels.leq_db(np.zeros(0), FS)
+
+
+# --------------------------------------------------------------------------- properties
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@settings(max_examples=25, deadline=None)
+@given(gain=st.floats(1e-3, 1e3), shift=st.integers(0, 4799))
+def test_level_scales_with_gain_and_ignores_circular_time_shift(gain, shift):
+    p = np.random.default_rng(5).standard_normal(4800)
+    for w in ("Z", "A"):
+        base = levels.leq_db(p, FS, weighting=w)
+        assert levels.leq_db(gain * p, FS, weighting=w) - base == pytest.approx(20 * math.log10(gain), abs=1e-9)
+        # a circular shift leaves the magnitude spectrum, hence the (weighted) Leq, unchanged
+        assert levels.leq_db(np.roll(p, shift), FS, weighting=w) == pytest.approx(base, abs=1e-9)

@@ -2,8 +2,10 @@
 
 Run ``python -m rattlediag.analysis._training`` to refit: it prints the model
 dictionary that :data:`rattlediag.analysis.rattle._MODEL` holds.  Training set:
-:func:`rattlediag.analysis.synth.random_case` seeds 0..199 (16 kHz, 4 s);
-the tests evaluate on seeds 10000..10199, which tuning never used.
+:func:`rattlediag.analysis.synth.random_case` seeds 0..199 (16 kHz, 4 s).
+Development set (looked at while the features and the impact detector were
+designed): seeds 10000..10199.  Test set: seeds 20000..20199, evaluated only by
+``tests/test_analysis_rattle.py``; neither tuning nor feature design used it.
 """
 
 from __future__ import annotations
@@ -11,7 +13,8 @@ from __future__ import annotations
 import numpy as np
 
 TRAIN_SEEDS = range(0, 200)
-TEST_SEEDS = range(10000, 10200)
+DEV_SEEDS = range(10000, 10200)
+TEST_SEEDS = range(20000, 20200)
 
 
 def case_features(seed: int):

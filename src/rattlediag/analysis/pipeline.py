@@ -271,6 +271,10 @@ def analyze_source(
     edges = np.geomspace(lo_hz, hi_hz, 4)
     subf = [StreamFilter(butter(3, [edges[i], edges[i + 1]], btype="band", fs=fs, output="sos")) for i in range(3)]
     submom = [Moments() for _ in range(3)]
+    q_sub = 4 * q  # sub-band envelopes at about 1 kHz
+    subenvf = [StreamFilter(butter(2, min(200.0, 0.4 * fs_low / 4), fs=fs, output="sos")) for _ in range(3)]
+    sub_phase = 0
+    sub_parts: list[list[np.ndarray]] = [[], [], []]
     ms_sum = {"A": 0.0, "low": 0.0, "band": 0.0, "high": 0.0}
     centre = math.sqrt(lo_hz * hi_hz)
     spec = _SpecAccumulator(fs, min(acfg.n_fft, 1 << 15), acfg.hop, src.n_frames, max_display_frames)
@@ -312,8 +316,12 @@ def analyze_source(
         low_parts.append(dec(x).astype(np.float32))
         b = bandf(x)
         bmom.update(b)
-        for sf_, sm in zip(subf, submom):
-            sm.update(sf_(x))
+        for k, (sf_, sm) in enumerate(zip(subf, submom)):
+            bk = sf_(x)
+            sm.update(bk)
+            ek = subenvf[k](bk * bk)
+            sub_parts[k].append(np.sqrt(np.maximum(ek[sub_phase::q_sub], 0.0)).astype(np.float32))
+        sub_phase = (sub_phase - x.size) % q_sub
         e2 = envf(b * b)
         env_parts.append(np.sqrt(np.maximum(e2[env_phase::q], 0.0)).astype(np.float32))
         env_phase = (env_phase - x.size) % q
@@ -390,7 +398,8 @@ def analyze_source(
                            band_ms=ms_sum["band"] / n_done, low_ms=ms_sum["low"] / n_done,
                            high_ms=ms_sum["high"] / n_done, band_hz=(lo_hz, hi_hz),
                            subband_kurtosis=tuple(sm.kurtosis for sm in submom),
-                           subband_ms=tuple(sm.mean_square for sm in submom))
+                           subband_ms=tuple(sm.mean_square for sm in submom),
+                           subband_env=tuple(np.concatenate(sp) for sp in sub_parts), fs_subband=fs / q_sub)
         features = rattle_features(inp, th[:m], r_low[:m], cylinders=cylinders, strokes=strokes)
         verdict = classify(features)
         impuls.update({

@@ -9,7 +9,8 @@ band envelope impulsive and modulated at the firing order; half orders indicate
 cylinder imbalance, not rattle.  Engine noise alone (combustion noise, knock) is
 also locked to the firing and impulsive, so no single feature decides: a logistic
 model over the features does, trained on :func:`rattlediag.analysis.synth.random_case`
-seeds 0..199 (see ``_training.py``) and tested on seeds 10000..10199.
+seeds 0..199 (see ``_training.py``); seeds 10000..10199 served as the development set while
+the features were designed, and seeds 20000..20199 are the held-out test set.
 """
 
 from __future__ import annotations
@@ -40,6 +41,10 @@ class RattleInputs:
         the impact band (above its geometric centre).
     band_hz : (float, float)
         The impact band [Hz].
+    subband_kurtosis, subband_ms : tuple of 3 float
+        Kurtosis and mean square [Pa^2] of three log-equal sub-bands of the impact band.
+    subband_env : tuple of 3 ndarray
+        RMS envelopes of the sub-bands [Pa] at ``fs_subband`` [Hz] (200 Hz low-pass).
     """
 
     env: np.ndarray
@@ -52,10 +57,12 @@ class RattleInputs:
     band_hz: tuple[float, float]
     subband_kurtosis: tuple = (3.0, 3.0, 3.0)
     subband_ms: tuple = (1.0, 1.0, 1.0)
+    subband_env: tuple = ()
+    fs_subband: float = 1000.0
 
 
 FEATURE_NAMES = (
-    "log_min_subband_kurtosis", "min_subband_fraction_dB", "log_band_kurtosis", "band_to_low_dB", "upper_band_fraction_dB", "envelope_modulation",
+    "min_subband_excess_dB", "firing_occupancy", "log_min_subband_kurtosis", "min_subband_fraction_dB", "log_band_kurtosis", "band_to_low_dB", "upper_band_fraction_dB", "envelope_modulation",
     "impacts_per_firing", "phase_locking", "peak_prominence_dB",
 )
 
@@ -66,6 +73,15 @@ class RattleFeatures:
 
     Attributes
     ----------
+    min_subband_excess_dB : float
+        At the detected impacts, the envelope of each sub-band over its median [dB]; the
+        smallest of the three.  A tooth impact (contact of about 0.1 ms, REFERENCE §3.2)
+        has a flat force spectrum to several kHz and rings all housing modes at once, so it
+        stands out in every sub-band; combustion noise stands out only in the low kHz, knock
+        only around its cavity resonance.
+    firing_occupancy : float
+        Fraction of firing periods that hold at least one impact (rattle at idle repeats
+        every firing; knock is sporadic).
     log_min_subband_kurtosis : float
         ln of the smallest kurtosis of three log-equal sub-bands of the impact band.  A tooth
         impact (contact of about 0.1 ms, REFERENCE §3.2) has a flat force spectrum to several
@@ -87,7 +103,7 @@ class RattleFeatures:
     phase_locking : float
         Mean resultant length of the impacts' firing-cycle phases (0 random .. 1 locked).
     peak_prominence_dB : float
-        Median impact peak over the envelope median [dB].
+        Median impact peak over the background (10th percentile) of the envelope [dB].
     impacts_per_s : float
         Detected impacts per second [1/s].
     impacts_per_cycle : float
@@ -102,6 +118,8 @@ class RattleFeatures:
         "single_sided", "double_sided", "irregular" or "none" from the phase histogram.
     """
 
+    min_subband_excess_dB: float
+    firing_occupancy: float
     log_min_subband_kurtosis: float
     min_subband_fraction_dB: float
     log_band_kurtosis: float
@@ -129,13 +147,25 @@ class RattleFeatures:
         return d
 
 
-def detect_impacts(env: np.ndarray, fs_env: float, firing_hz: np.ndarray | float, *, k_mad: float = 8.0) -> np.ndarray:
-    """Impact instants: envelope peaks above ``median + k_mad * 1.4826 MAD``.
+IMPACT_FLOOR_PERCENTILE = 10.0
+"""Percentile of the band envelope taken as the background between impacts."""
+IMPACT_MIN_RISE_DB = 12.0
+"""An impact peak stands at least this far above the background [dB]."""
+IMPACT_MIN_PROMINENCE_DB = 9.0
+"""... and rises at least this far above the envelope minima on either side [dB] (one ring-down, one impact)."""
 
-    The refractory time is ``max(3 ms, 1/8 of the firing period)``: a loose gear crosses
-    its backlash at most twice per firing period (single- or double-sided rattle), so two
-    peaks closer than an eighth of the period are one impact and its housing ring-down
-    (3 ms is about the decay time 1/(zeta omega) of a 2 kHz mode with zeta = 0.025).
+
+def detect_impacts(env: np.ndarray, fs_env: float, firing_hz: np.ndarray | float) -> np.ndarray:
+    """Impact instants in the impact-band envelope.
+
+    A peak counts when it stands ``IMPACT_MIN_RISE_DB`` above the envelope's
+    ``IMPACT_FLOOR_PERCENTILE`` percentile (the background between impacts; a median
+    or MAD would be dominated by the ring-downs of dense rattle) and has a prominence of
+    ``IMPACT_MIN_PROMINENCE_DB`` in the log envelope.  The refractory time is
+    ``max(3 ms, 1/8 of the firing period)``: a loose gear crosses its backlash at most
+    twice per firing period (single- or double-sided rattle), so two peaks closer than an
+    eighth of the period are one impact and its housing ring-down (3 ms is about the decay
+    time 1/(zeta omega) of a 2 kHz mode with zeta = 0.025).
 
     Parameters
     ----------
@@ -143,8 +173,8 @@ def detect_impacts(env: np.ndarray, fs_env: float, firing_hz: np.ndarray | float
         Band envelope [Pa].
     fs_env : float
         Its sample rate [Hz].
-    firing_hz : float or ndarray, shape (m,)
-        Firing frequency [Hz] (per sample or constant).
+    firing_hz : float or ndarray
+        Firing frequency [Hz] (its median sets the refractory time).
 
     Returns
     -------
@@ -153,30 +183,65 @@ def detect_impacts(env: np.ndarray, fs_env: float, firing_hz: np.ndarray | float
     """
     from scipy.signal import find_peaks
 
+    env = np.asarray(env, dtype=float)
     if env.size < 3:
         return np.zeros(0, dtype=int)
-    med = float(np.median(env))
-    mad = 1.4826 * float(np.median(np.abs(env - med)))
-    if mad <= 0:
-        return np.zeros(0, dtype=int)
+    floor = float(np.percentile(env, IMPACT_FLOOR_PERCENTILE))
+    if not floor > 0:
+        floor = float(np.max(env)) * 1e-6
+        if not floor > 0:
+            return np.zeros(0, dtype=int)
     f_fire = float(np.median(firing_hz))
     refr = max(3e-3, 0.125 / max(f_fire, 1e-3))
-    pk, _ = find_peaks(env, height=med + k_mad * mad, distance=max(1, int(refr * fs_env)))
+    ld = 20.0 * np.log10(np.maximum(env, floor * 1e-3) / floor)
+    pk, _ = find_peaks(ld, height=IMPACT_MIN_RISE_DB, prominence=IMPACT_MIN_PROMINENCE_DB,
+                       distance=max(1, int(refr * fs_env)))
     return pk
 
 
+IMPACT_MIN_SUBBAND_DB = 6.0
+"""At an impact every sub-band envelope rises at least this far above its background [dB]."""
+IMPACT_MAX_SPREAD_DB = 12.0
+"""... and the sub-band rises differ by at most this much [dB] (combustion noise rises in the
+low kHz only, knock around its cavity resonance only)."""
+
+
+def _event_excess(events: np.ndarray, inp: "RattleInputs"):
+    """Rise of each sub-band envelope at each event over its background [dB], and their spread."""
+    if not inp.subband_env or events.size == 0:
+        return None, None
+    cols = []
+    for e in inp.subband_env:
+        e = np.asarray(e, dtype=float)
+        if e.size < 4:
+            return None, None
+        floor = float(np.percentile(e, IMPACT_FLOOR_PERCENTILE))
+        i = np.clip(np.round(events / inp.fs_env * inp.fs_subband).astype(int), 1, e.size - 3)
+        at = np.maximum.reduce([e[i - 1], e[i], e[i + 1], e[i + 2]])
+        cols.append(20 * np.log10(np.maximum(at, 1e-30) / max(floor, 1e-30)))
+    ex = np.stack(cols, axis=1)
+    return ex.max(axis=1) - ex.min(axis=1), ex
+
+
 def _sides(hist: np.ndarray) -> str:
+    """Sidedness from the firing-cycle phase histogram.
+
+    Clusters are the circularly smoothed histogram's local maxima with the impacts of
+    +-2 bins around them.  One cluster with >= 70 % of the impacts: single-sided; the two
+    largest with >= 70 % together and >= 20 % each: double-sided (drive and back flank once
+    per firing period each); otherwise irregular.  Fewer than 8 impacts: "none".
+    """
     n = int(hist.sum())
     if n < 8:
         return "none"
     h = hist.astype(float)
-    # circular smoothing, then count separated peaks holding >= 15 % of the impacts each
+    m = h.size
     hs = (np.roll(h, 1) + h + np.roll(h, -1)) / 3
-    peaks = [i for i in range(h.size) if hs[i] >= hs[i - 1] and hs[i] > hs[(i + 1) % h.size] and hs[i] > 0]
-    big = [i for i in peaks if sum(h[(i + d) % h.size] for d in (-2, -1, 0, 1, 2)) >= 0.15 * n]
-    if len(big) == 1:
+    peaks = [i for i in range(m) if hs[i] >= hs[i - 1] and hs[i] > hs[(i + 1) % m] and hs[i] > 0]
+    mass = sorted((sum(h[(i + d) % m] for d in (-2, -1, 0, 1, 2)) / n for i in peaks), reverse=True)
+    if mass and mass[0] >= 0.7:
         return "single_sided"
-    if len(big) == 2:
+    if len(mass) >= 2 and mass[0] + mass[1] >= 0.7 and mass[1] >= 0.2:
         return "double_sided"
     return "irregular"
 
@@ -204,20 +269,41 @@ def rattle_features(
     env = np.asarray(inp.env, dtype=float)
     dur = env.size / inp.fs_env
     f_fire = fo * np.asarray(rpm_env) / 60.0
-    pk = detect_impacts(env, inp.fs_env, f_fire)
+    events = detect_impacts(env, inp.fs_env, f_fire)
+    spread, excess_ev = _event_excess(events, inp)
+    # an impact rings the whole band: every sub-band rises, none far more than the others
+    if excess_ev is not None:
+        broad = (excess_ev.min(axis=1) >= IMPACT_MIN_SUBBAND_DB) & (spread <= IMPACT_MAX_SPREAD_DB)
+        pk = events[broad]
+    else:
+        pk = events
     n_fire = max(float(fo * (theta_env[-1] - theta_env[0]) / (2 * math.pi)), 1e-9) if env.size > 1 else 1e-9
     m = float(np.mean(env)) if env.size else 0.0
     mod = float(np.abs(np.mean(env * np.exp(-1j * fo * theta_env))) / m) if m > 0 else 0.0
     phases = np.mod(fo * theta_env[pk], 2 * math.pi)
     lock = float(np.abs(np.mean(np.exp(1j * phases)))) if pk.size else 0.0
     hist, edges = np.histogram(np.degrees(phases), bins=n_bins, range=(0.0, 360.0))
-    med = float(np.median(env)) if env.size else 0.0
+    med = float(np.percentile(env, IMPACT_FLOOR_PERCENTILE)) if env.size else 0.0
     prom = float(20 * np.log10(np.median(env[pk]) / med)) if pk.size and med > 0 else 0.0
     eps = 1e-30
     revs = n_fire / fo
     cycles = revs / (strokes / 2.0)
     sk = [k for k in inp.subband_kurtosis if math.isfinite(k)]
+    excess = []
+    if pk.size and inp.subband_env:
+        for e in inp.subband_env:
+            e = np.asarray(e, dtype=float)
+            if e.size < 3:
+                continue
+            i = np.clip(np.round(pk / inp.fs_env * inp.fs_subband).astype(int), 1, e.size - 2)
+            at = np.maximum(np.maximum(e[i - 1], e[i]), e[i + 1])
+            base = float(np.median(e))
+            excess.append(20 * math.log10(float(np.median(at)) / base) if base > 0 else 0.0)
+    fire_idx = np.floor(fo * theta_env[pk] / (2 * math.pi)).astype(int) if pk.size else np.zeros(0, int)
+    occupancy = float(np.unique(fire_idx).size / max(math.floor(n_fire), 1))
     return RattleFeatures(
+        min_subband_excess_dB=float(min(excess)) if excess else 0.0,
+        firing_occupancy=min(occupancy, 1.0),
         log_min_subband_kurtosis=float(math.log(max(min(sk), 1e-3))) if sk else 0.0,
         min_subband_fraction_dB=float(10 * math.log10(max(min(inp.subband_ms), eps) / max(sum(inp.subband_ms), eps))),
         log_band_kurtosis=float(math.log(max(inp.band_kurtosis, 1e-3))) if math.isfinite(inp.band_kurtosis) else 0.0,
@@ -239,10 +325,13 @@ def rattle_features(
 # logistic model: P(rattle) = 1 / (1 + exp(-(b0 + sum b_i (f_i - mu_i) / sd_i)))
 # trained by rattlediag.analysis._training on synth.random_case seeds 0..199
 _MODEL = {
-    "mu": [2.710138, -12.796321, 3.158311, -12.704468, -8.876722, 0.445642, 1.065374, 0.771078, 21.580882],
-    "sd": [0.615743, 2.402857, 0.474089, 5.121348, 1.497268, 0.195357, 0.539095, 0.263655, 3.159881],
-    "coef": [0.281678, -9.883857, 0.396892, 0.106662, 12.899831, -1.71892, -0.75469, 1.197468, 0.770485],
-    "intercept": 1.856343,
+    "mu": [12.049673, 0.416492, 2.681197, -13.140665, 3.153484, -11.976426, -9.019404, 0.467337, 0.526459,
+           0.720849, 21.03944],
+    "sd": [6.850109, 0.359578, 0.620732, 2.286549, 0.481437, 4.821891, 1.471998, 0.173892, 0.546235, 0.32587,
+           8.197744],
+    "coef": [-3.344356, 5.847439, -2.746448, -8.093109, 0.633973, 0.043958, 7.971742, 0.281753, 4.106087,
+             -1.503088, 4.84512],
+    "intercept": 7.503638,
 }
 
 

@@ -7,8 +7,9 @@ firings), broadband background noise and, for rattle, impact pulses at
 firing-locked crank-angle phases sent through a few damped housing modes.
 
 Split used for tuning and testing the rattle classifier (see
-:mod:`rattlediag.analysis.rattle`): :func:`random_case` with seeds 0..199 is the
-training set, seeds 10000..10199 the test set; tuning never saw the test seeds.
+:mod:`rattlediag.analysis._training`): :func:`random_case` with seeds 0..199 is the
+training set, seeds 10000..10199 the development set used while designing the
+features, seeds 20000..20199 the test set, which tuning never saw.
 """
 
 from __future__ import annotations
@@ -53,6 +54,8 @@ class EngineSignal:
     impact_times_s: np.ndarray
     rattle: bool
     params: dict = field(default_factory=dict)
+    rattle_p: np.ndarray | None = None
+    """The rattle part of ``p`` alone [Pa] (None without rattle)."""
 
 
 def _modes_filter(impulses: np.ndarray, fs: float, modes, rng) -> np.ndarray:
@@ -208,6 +211,7 @@ def engine_signal(
         pn = lfilter([1 - a], [1, -a], wn) + 0.1 * wn
         p += pn * noise_Pa / np.std(pn)
     impacts = np.zeros(0)
+    rattle_p = None
     if rattle_Pa > 0:
         if modes is None:
             from ..config import TransferPathConfig
@@ -229,14 +233,15 @@ def engine_signal(
         imp = np.convolve(imp, np.sin(np.pi * (np.arange(m) + 0.5) / m))[:n]
         rp = _modes_filter(imp, fs, modes, rng)
         pk = np.percentile(np.abs(rp), 99.9) if impacts.size else 0.0
-        p += rp * (rattle_Pa / pk if pk > 0 else 0.0)
+        rattle_p = rp * (rattle_Pa / pk if pk > 0 else 0.0)
+        p += rattle_p
     params = dict(
         fs=fs, duration_s=duration_s, rpm=rpm, cylinders=cylinders, strokes=strokes, misfire=misfire,
         combustion_Pa=combustion_Pa, knock_Pa=knock_Pa, noise_Pa=noise_Pa, rattle_Pa=rattle_Pa,
         rattle_sides=rattle_sides, seed=seed,
     )
     return EngineSignal(p=p, fs=fs, rpm=rpm_t, theta=theta, orders=orders, impact_times_s=impacts,
-                        rattle=rattle_Pa > 0, params=params)
+                        rattle=rattle_Pa > 0, params=params, rattle_p=rattle_p)
 
 
 def random_case(seed: int, *, fs: float = 16000.0, duration_s: float = 4.0, rattle: bool | None = None) -> EngineSignal:

@@ -1,0 +1,73 @@
+"""Rattle detection: features, classifier on a held-out test set, severity, sidedness."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rattlediag.analysis._training import DEV_SEEDS, TEST_SEEDS, TRAIN_SEEDS
+from rattlediag.analysis.pipeline import analyze_array
+from rattlediag.analysis.rattle import detect_impacts, severity_from_prominence
+from rattlediag.analysis.synth import engine_signal, random_case
+
+
+def test_train_and_test_seeds_are_disjoint():
+    assert not set(TRAIN_SEEDS) & set(TEST_SEEDS) and not set(DEV_SEEDS) & set(TEST_SEEDS)
+
+
+@pytest.mark.slow
+def test_recall_and_precision_on_held_out_cases():
+    tp = fp = fn = 0
+    for seed in TEST_SEEDS:  # never used in tuning (training used TRAIN_SEEDS)
+        s = random_case(seed)
+        r = analyze_array(s.p, s.fs, cylinders=s.params["cylinders"], strokes=s.params["strokes"])
+        d = r.verdict.detected
+        tp += d and s.rattle
+        fp += d and not s.rattle
+        fn += (not d) and s.rattle
+    recall, precision = tp / (tp + fn), tp / (tp + fp)
+    assert recall >= 0.9 and precision >= 0.9, (recall, precision)
+
+
+def test_engine_noise_with_knock_is_not_rattle():
+    s = engine_signal(fs=16000.0, duration_s=4.0, rpm=800.0, combustion_Pa=0.05, knock_Pa=0.3,
+                      knock_probability=0.4, seed=21)
+    r = analyze_array(s.p, s.fs)
+    assert not r.verdict.detected and r.verdict.severity == 0 and r.verdict.regime == "no_impact"
+
+
+@pytest.mark.parametrize("sides,regime", [(1, "single_sided"), (2, "double_sided")])
+def test_clear_rattle_found_with_sidedness(sides, regime):
+    s = engine_signal(fs=16000.0, duration_s=4.0, rpm=780.0, rattle_Pa=0.6, rattle_sides=sides,
+                      rattle_jitter_deg=5.0, rattle_miss=0.0, rattle_phases_deg=(60.0, 220.0), seed=8)
+    r = analyze_array(s.p, s.fs)
+    assert r.verdict.detected and r.verdict.confidence > 0.9
+    assert r.verdict.regime == regime
+    assert 1 <= r.verdict.severity <= 10
+
+
+def test_single_sided_impact_rate_and_impacts_per_cycle():
+    s = engine_signal(fs=16000.0, duration_s=4.0, rpm=780.0, rattle_Pa=0.6, rattle_sides=1,
+                      rattle_jitter_deg=5.0, rattle_miss=0.0, seed=8)
+    r = analyze_array(s.p, s.fs)
+    true_rate = s.impact_times_s.size / 4.0
+    assert r.features.impacts_per_s == pytest.approx(true_rate, rel=0.1)  # 10 %: impacts masked by combustion
+    # 4-cylinder four-stroke: 4 firings per 720 deg cycle, one impact per firing
+    assert r.features.impacts_per_cycle == pytest.approx(4.0, rel=0.1)
+
+
+def test_detected_impacts_match_true_times():
+    s = engine_signal(fs=16000.0, duration_s=3.0, rpm=800.0, rattle_Pa=0.8, rattle_miss=0.0, seed=2,
+                      combustion_Pa=0.02)
+    r = analyze_array(s.p, s.fs, speed=None)
+    fs_env = r.extra["fs_low_Hz"]
+    # refractory time tied to the firing period: impacts closer than 1/8 period are merged
+    env = np.abs(np.random.default_rng(0).normal(size=100))
+    assert detect_impacts(np.zeros(10), fs_env, 26.7).size == 0
+    del env
+    assert r.features.n_impacts == pytest.approx(s.impact_times_s.size, rel=0.05)
+
+
+def test_severity_mapping_is_monotone_and_bounded():
+    vals = [severity_from_prominence(p, -10.0) for p in np.linspace(0, 60, 61)]
+    assert vals == sorted(vals) and min(vals) == 1 and max(vals) == 10

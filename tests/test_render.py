@@ -190,3 +190,16 @@ def test_render_driven_by_the_driveline(cli, tmp_path):
         assert levels.leq_db(p, fs, weighting="A") == pytest.approx(side["expected_level_dBA"], abs=1.0)
     else:
         assert np.all(p == 0.0)
+
+
+def test_loudness_in_the_sidecar(cli, tmp_path):
+    wav = tmp_path / "l.wav"
+    r = cli("render", "-o", wav, "--duration", "1", "--no-engine-noise", "--loudness", "--json")
+    assert r.exit_code == 0, r.stderr
+    ld = r.json()["loudness"]
+    assert ld["span_s"] == 1.0
+    p, fs = sf.read(wav, dtype="float64")
+    # the sidecar's value is that of the written samples (float32 rounding: < 0.5 %)
+    assert ld["rattle_sone"] == pytest.approx(levels.loudness_zwst(p, fs)[0], rel=5e-3)
+    assert ld["total_sone"] == pytest.approx(ld["rattle_sone"], rel=1e-9)  # no engine noise
+    assert cli("render", "-o", tmp_path / "n.wav", "--duration", "1", "--json").json()["loudness"] is None

@@ -28,6 +28,9 @@ def render_cmd(
         None, "--engine-noise-level-dba", help="A-weighted engine-noise level [dB] (default: render.engine_noise_level_dBA)."
     ),
     seed: Optional[int] = typer.Option(None, "--seed", help="Seed of the engine noise (default: render.seed)."),
+    loudness: bool = typer.Option(
+        False, "--loudness", help="Add the ISO 532-1 loudness [sone] of the first 5 s to the sidecar (slower)."
+    ),
     as_json: bool = typer.Option(False, "--json", help=JSON_HELP + " (the sidecar)"),
 ) -> None:
     """Synthesised rattle (and engine) sound: float WAV in Pa with a JSON sidecar."""
@@ -62,7 +65,7 @@ def render_cmd(
         task = bar.add_task("render", total=n)
         side = write_render(
             output, cfg, model=model, speed_rpm=speed_rpm, duration_s=duration, fs=sample_rate,
-            engine_noise=engine_noise, engine_noise_level_dBA=engine_level, seed=seed,
+            engine_noise=engine_noise, engine_noise_level_dBA=engine_level, seed=seed, loudness=loudness,
             progress=lambda done, tot: bar.update(task, completed=done),
         )
     if as_json:
@@ -80,3 +83,7 @@ def render_cmd(
         + ("" if eng is None else f"; engine noise {eng['level_dBA']:g} dB(A); total rendered "
                                    f"{f(side['rendered_level_dBA'])} dB(A)")
     )
+    if side["loudness"] is not None:
+        ld = side["loudness"]
+        typer.echo(f"loudness (ISO 532-1, first {ld['span_s']:g} s): rattle {ld['rattle_sone']:.1f} sone, "
+                   f"total {ld['total_sone']:.1f} sone")

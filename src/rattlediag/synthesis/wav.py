@@ -15,7 +15,10 @@ import numpy as np
 
 from ..errors import DataFileError, ParameterError
 
-__all__ = ["MIN_SAMPLE_RATE_HZ", "check_output_path", "sidecar_path", "write_render"]
+__all__ = ["MIN_SAMPLE_RATE_HZ", "LOUDNESS_SPAN_S", "check_output_path", "sidecar_path", "write_render"]
+
+LOUDNESS_SPAN_S = 5.0
+"""Seconds at the start of a render whose loudness is computed on request."""
 
 MIN_SAMPLE_RATE_HZ = 16000.0
 """Lowest sample rate accepted for rendering [Hz] (housing modes up to 8 kHz)."""
@@ -82,7 +85,7 @@ class _LevelMeter:
 def write_render(path: str | Path, cfg, *, model: str | None = None, speed_rpm: float | None = None,
                  duration_s: float | None = None, fs: float | None = None, engine_noise: bool | None = None,
                  engine_noise_level_dBA: float | None = None, seed: int | None = None, calibration=None,
-                 progress=None, block: int | None = None) -> dict:
+                 loudness: bool = False, progress=None, block: int | None = None) -> dict:
     """Simulate an operating point and write its sound to ``path`` (WAV) and ``FILE.json``.
 
     Parameters
@@ -108,6 +111,9 @@ def write_render(path: str | Path, cfg, *, model: str | None = None, speed_rpm: 
         Seed of the engine noise.
     calibration : rattlediag.prediction.Calibration, optional
         Mapping used for ``predicted_level_dBA`` (default: the configuration's).
+    loudness : bool
+        Also compute the ISO 532-1 stationary loudness [sone] of the first
+        :data:`LOUDNESS_SPAN_S` seconds (rattle alone and total); about 2 s of work per 5 s.
     progress : callable, optional
         ``progress(done_samples, total_samples)``.
     block : int, optional
@@ -166,8 +172,13 @@ def write_render(path: str | Path, cfg, *, model: str | None = None, speed_rpm: 
             with sf.SoundFile(str(tmp_wav), "w", samplerate=int(round(fs)), channels=1, subtype="FLOAT",
                               format="WAV") as fh:
                 done = 0
+                n_loud = int(min(n_total, round(LOUDNESS_SPAN_S * fs))) if loudness else 0
+                keep_r, keep_t = [], []
                 for rb in rattle:
                     x = rb if eng is None else rb + eng.block(rb.size)
+                    if done < n_loud:
+                        keep_r.append(rb[: n_loud - done].copy())
+                        keep_t.append(x[: n_loud - done].copy())
                     meter_r.add(rb)
                     meter_t.add(x)
                     fh.write(x.astype(np.float32))
@@ -176,6 +187,17 @@ def write_render(path: str | Path, cfg, *, model: str | None = None, speed_rpm: 
                         progress(done, n_total)
         except (OSError, RuntimeError) as exc:
             raise DataFileError(f"cannot write {str(wav)!r}: {exc}") from None
+        loud = None
+        if loudness:
+            from ..levels import loudness_zwst
+
+            pr_, pt_ = np.concatenate(keep_r), np.concatenate(keep_t)
+            loud = {
+                "method": "ISO 532-1 stationary (Zwicker), free field, via MOSQITO",
+                "span_s": pr_.size / fs,
+                "rattle_sone": loudness_zwst(pr_, fs)[0] if np.any(pr_) else 0.0,
+                "total_sone": loudness_zwst(pt_, fs)[0] if np.any(pt_) else 0.0,
+            }
         rz, ra = meter_r.levels()
         tz, ta = meter_t.levels()
         exp_total = None
@@ -208,6 +230,7 @@ def write_render(path: str | Path, cfg, *, model: str | None = None, speed_rpm: 
             "rendered_rattle_level_dB": rz,
             "rendered_level_dBA": ta,
             "rendered_level_dB": tz,
+            "loudness": loud,
             "transfer_path": tpath.describe(),
             "parameters": {
                 "gear": config.to_dict(cfg.gear),

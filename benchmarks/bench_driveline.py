@@ -8,7 +8,7 @@ Measures, after the JIT warm-up, on the default idle configuration (800 rpm):
    Radau) with terminal events for every contact change, clutch stage change and
    mesh-stiffness switch (restart after each event with the new mode), over a short
    span, with the *same* compiled right-hand side (so the baseline is not slowed by
-   Python arithmetic);
+   Python arithmetic), and once with the plain Python source of that right-hand side;
 3. accuracy of both against a reference run of the kernel at rtol = 1e-11: impact
    times and speeds over the span.  Tolerances of the baseline are chosen so its
    accuracy is at least that of the kernel (matched accuracy).
@@ -38,9 +38,16 @@ def impacts_of(res):
     return ev.t_s, ev.speed_m_s
 
 
-def scipy_run(sysm, t_end, method, rtol, atol_scale=1.0):
-    """Hybrid integration with solve_ivp: terminal events, mode change, restart."""
+def scipy_run(sysm, t_end, method, rtol, atol_scale=1.0, python_rhs=False):
+    """Hybrid integration with solve_ivp: terminal events, mode change, restart.
+
+    ``python_rhs``: use the uncompiled Python source of the right-hand side and the
+    event functions (what a plain solve_ivp model would run) instead of the numba ones.
+    """
     from scipy.integrate import solve_ivp
+
+    rhs = K.rhs.py_func if python_rhs else K.rhs
+    event_values = K.event_values.py_func if python_rhs else K.event_values
 
     y, modes, bnext = D._initial_state(sysm)
     p, gp, table, pit = sysm.p, sysm.gp, sysm.table, sysm.pit
@@ -55,12 +62,12 @@ def scipy_run(sysm, t_end, method, rtol, atol_scale=1.0):
     gv = np.empty(nev)
 
     def f(t, yy):
-        K.rhs(t, yy, modes, p, gp, table, pit, dy, aux)
+        rhs(t, yy, modes, p, gp, table, pit, dy, aux)
         return dy.copy()
 
     def make(i):
         def ev(t, yy):
-            K.event_values(t, yy[:nq], modes, bnext, p, gp, pit, gv)
+            event_values(t, yy[:nq], modes, bnext, p, gp, pit, gv)
             return gv[i]
 
         ev.terminal = True
@@ -152,12 +159,14 @@ def main():
         t_kernel[rtol] = best / span
         print(f"kernel    DOPRI5 rtol {rtol:g}: {best:.4f} s ({best / span:.4f} s per simulated s); "
               f"{errors(ref, impacts_of(r), span)}")
-    for method, rtol in (("LSODA", 1e-7), ("LSODA", 1e-8), ("Radau", 1e-7)):
+    for method, rtol, py in (("LSODA", 1e-7, False), ("LSODA", 1e-8, False), ("Radau", 1e-7, False),
+                             ("LSODA", 1e-7, True)):
         t0 = time.perf_counter()
-        it, iv, nfev, restarts = scipy_run(sysm, span, method, rtol)
+        it, iv, nfev, restarts = scipy_run(sysm, span, method, rtol, python_rhs=py)
         el = time.perf_counter() - t0
         ratio = el / span / t_kernel[rtol]
-        print(f"solve_ivp {method:5s} rtol {rtol:g}: {el:.3f} s ({el / span:.3f} s per simulated s), "
+        what = "Python rhs" if py else "numba rhs "
+        print(f"solve_ivp {method:5s} rtol {rtol:g} ({what}): {el:.3f} s ({el / span:.3f} s per simulated s), "
               f"{nfev} f-evals, {restarts} event restarts; {errors(ref, (it, iv), span)}; "
               f"kernel at the same rtol is {ratio:.0f} x faster")
 

@@ -381,30 +381,32 @@ def event_values(t, q, modes, bnext, p, gp, pit, gv):
 
 
 @njit(cache=True)
-def _dense_q(y0, K, h, theta, nq, q):
-    """Angles at the step fraction ``theta`` from the dense output."""
+def _dense_w(theta, w):
+    """Weights of the stages in the dense output at the step fraction ``theta``."""
     t1 = theta
     t2 = t1 * theta
     t3 = t2 * theta
     t4 = t3 * theta
+    for j in range(7):
+        w[j] = _P[j, 0] * t1 + _P[j, 1] * t2 + _P[j, 2] * t3 + _P[j, 3] * t4
+
+
+@njit(cache=True)
+def _dense_q(y0, K, h, theta, nq, q, w):
+    """Angles (the first ``nq`` components) at the step fraction ``theta``."""
+    _dense_w(theta, w)
     for i in range(nq):
         s = 0.0
         for j in range(7):
-            s += K[j, i] * (_P[j, 0] * t1 + _P[j, 1] * t2 + _P[j, 2] * t3 + _P[j, 3] * t4)
+            s += K[j, i] * w[j]
         q[i] = y0[i] + h * s
 
 
 @njit(cache=True)
-def _dense_all(y0, K, h, theta, out):
-    t1 = theta
-    t2 = t1 * theta
-    t3 = t2 * theta
-    t4 = t3 * theta
-    n = y0.size
-    w = np.empty(7)
-    for j in range(7):
-        w[j] = _P[j, 0] * t1 + _P[j, 1] * t2 + _P[j, 2] * t3 + _P[j, 3] * t4
-    for i in range(n):
+def _dense_all(y0, K, h, theta, out, w):
+    """The whole state at the step fraction ``theta``."""
+    _dense_w(theta, w)
+    for i in range(y0.size):
         s = 0.0
         for j in range(7):
             s += K[j, i] * w[j]
@@ -518,6 +520,7 @@ def integrate(
     dys = np.empty(n)
     aux = np.empty(3 * G)
     q = np.empty(nq)
+    wd = np.empty(7)
     g0 = np.empty(nev)
     g1 = np.empty(nev)
     gs = np.empty(nev)
@@ -528,6 +531,7 @@ def integrate(
     fsal = False
     status = ST_DONE
     thetas = np.array([0.25, 0.5, 0.75, 1.0])
+    err_old = 1e-4
     while t < t_end:
         if nsteps >= max_steps:
             status = ST_MAXSTEPS
@@ -582,10 +586,10 @@ def integrate(
             h = h * fac
             fsal = True  # K[0] is still valid at (t, y)
             continue
-        if err == 0.0:
-            fac = 5.0
-        else:
-            fac = min(5.0, max(0.2, 0.9 * err ** -0.2))
+        # PI step-size control (Hairer's DOPRI5: beta = 0.04)
+        err_c = max(err, 1e-10)
+        fac = min(5.0, max(0.2, 0.9 * err_c ** -0.17 * err_old ** 0.04))
+        err_old = max(err_c, 1e-4)
         # ---- event detection on the dense output
         event_values(t, y[:nq], modes, bnext, p, gp, pit, g0)
         th_a = 0.0
@@ -597,7 +601,7 @@ def integrate(
                 for i in range(nq):
                     q[i] = ynew[i]
             else:
-                _dense_q(y, K, h, th, nq, q)
+                _dense_q(y, K, h, th, nq, q, wd)
             event_values(t + th * h, q, modes, bnext, p, gp, pit, g1)
             for i in range(nev):
                 if g1[i] > 0.0:
@@ -605,7 +609,7 @@ def integrate(
                     if th_a == 0.0:
                         ga = g0[i]
                     else:
-                        _dense_q(y, K, h, th_a, nq, q)
+                        _dense_q(y, K, h, th_a, nq, q, wd)
                         event_values(t + th_a * h, q, modes, bnext, p, gp, pit, gs)
                         ga = gs[i]
                     if ga > 0.0:
@@ -620,7 +624,7 @@ def integrate(
                         c = (a * gb - b * ga) / (gb - ga)
                         if not (c > a and c < b):
                             c = 0.5 * (a + b)
-                        _dense_q(y, K, h, c, nq, q)
+                        _dense_q(y, K, h, c, nq, q, wd)
                         event_values(t + c * h, q, modes, bnext, p, gp, pit, gs)
                         gc = gs[i]
                         if gc > 0.0:
@@ -644,7 +648,7 @@ def integrate(
         # ---- accept (up to the event)
         if found >= 0:
             t_new = t + th_hit * h
-            _dense_all(y, K, h, th_hit, ys)
+            _dense_all(y, K, h, th_hit, ys, wd)
         else:
             t_new = t + h
             if last:
@@ -660,7 +664,7 @@ def integrate(
                 th = (ts - t) / h
                 if th > 1.0:
                     th = 1.0
-                _dense_all(y, K, h, th, ytmp)
+                _dense_all(y, K, h, th, ytmp, wd)
                 rhs(ts, ytmp, modes, p, gp, table, pit, dys, aux)
                 if p[P_PRESC] > 0.5:
                     a_, b_, c_ = _presc(ts, p)

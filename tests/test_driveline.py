@@ -523,3 +523,55 @@ def test_two_sided_orbit_converges_to_the_impact_model_as_the_mesh_stiffens():
         np.testing.assert_allclose(ph3, oracle_phase, atol=phase_tol)  # deg
         worst.append(np.max(np.abs(ph3 - oracle_phase)))
     assert worst[1] < worst[0] / 3  # at least sqrt(100)/3: the contact-duration error shrinks
+
+
+def test_kernel_agrees_with_solve_ivp_hybrid_reference():
+    """The event-locating kernel against scipy's LSODA with terminal events and restarts
+    (same force laws, independent integrator and root finder), from the static
+    equilibrium of the default configuration: impacts 0..0.06 s."""
+    from scipy.integrate import solve_ivp
+
+    from rattlediag.models import _driveline_kernels as K
+
+    sysm = D.build_system(config.default())
+    span = 0.06
+    res = D.simulate_system(sysm, duration_s=span, transient_s=0.0, sample_rate_Hz=1000.0, impact_speed_min_m_s=0.0)
+    y, modes, bnext = D._initial_state(sysm)
+    p, gp, table, pit = sysm.p, sysm.gp, sysm.table, sysm.pit
+    nq, nev = 4, 5
+    atol = np.full(y.size, 1e30)
+    atol[: sysm.atol.size] = sysm.atol * 1e-2
+    dy, aux, gv = np.empty(y.size), np.empty(3), np.empty(nev)
+
+    def f(t, yy):
+        K.rhs(t, yy, modes, p, gp, table, pit, dy, aux)
+        return dy.copy()
+
+    def make(i):
+        def ev(t, yy):
+            K.event_values(t, yy[:nq], modes, bnext, p, gp, pit, gv)
+            return gv[i]
+
+        ev.terminal, ev.direction = True, 1.0
+        return ev
+
+    events = [make(i) for i in range(nev)]
+    bufs = [np.zeros(4), np.zeros(4, np.int64), np.zeros(4, np.int64)] + [np.zeros(4) for _ in range(4)]
+    t, imp_t, imp_v = 0.0, [], []
+    while t < span:
+        sol = solve_ivp(f, (t, span), y, method="LSODA", rtol=1e-9, atol=atol, events=events)
+        if sol.status != 1:
+            break
+        te, i = min((te[0], i) for i, te in enumerate(sol.t_events) if te.size)
+        t, y = float(te), sol.y_events[i][0].copy()
+        if K._apply_event(i, t, y, modes, bnext, p, gp, pit, aux, np.zeros(3), *bufs, 0) and bufs[1][0] in (1, 3):
+            imp_t.append(t)
+            imp_v.append(bufs[3][0])
+    ev = res.events[0]
+    strong = ev.speed_m_s > 1e-3
+    ref_t, ref_v = np.array(imp_t), np.array(imp_v)
+    keep = ref_v > 1e-3
+    assert strong.sum() == keep.sum() > 5
+    # kernel at its default rtol 1e-7 against LSODA at 1e-9: observed 1.3e-7 s and 5e-4
+    np.testing.assert_allclose(ev.t_s[strong], ref_t[keep], atol=1e-6)  # s
+    np.testing.assert_allclose(ev.speed_m_s[strong], ref_v[keep], rtol=5e-3)

@@ -293,3 +293,30 @@ def test_predict_unreachable_scheduler(cli):
     pytest.importorskip("dask.distributed")
     r = cli("predict", "--speed-rpm", "800", "--scheduler", "tcp://127.0.0.1:9")
     assert r.exit_code == 2 and "--scheduler" in r.stderr
+
+
+def test_small_map_on_a_local_dask_cluster_matches_direct_runs():
+    distributed = pytest.importorskip("dask.distributed")
+    from rattlediag.models.impact import simulate_dimless
+
+    g, h, e = [1.0, 1.5, 2.0], [0.5, 4.0], [0.0, 0.5]
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as lc:
+        m = prediction.compute_pr_map(g, h, e, cycles=60, transient_cycles=20, scheduler=lc.scheduler_address)
+    assert m.p_r.shape == (3, 2, 2) and np.all(m.p_r[0] == 0.0)  # Gamma = 1: no separation
+    r = simulate_dimless(2.0, 0.5, 0.0, cycles=60, transient_cycles=20)
+    assert m.p_r[2, 0, 0] == pytest.approx(r.rattle_power_dimless, rel=1e-12)
+    assert m.p_r[2, 0, 0] == pytest.approx(0.114667, rel=1e-5)  # oracle 3
+
+
+def test_plots_carry_units(tmp_path):
+    from rattlediag.display import sound
+
+    res = prediction.predict(config.default(), speeds_rpm=[750.0, 850.0], n_jobs=1)
+    ax_l, ax_r = sound.plot_level_vs_speed(res)
+    assert "dB(A)" in ax_l.get_ylabel() and "[rpm]" in ax_r.get_xlabel()
+    ax = sound.plot_regime_map(res, restitution=0.5)
+    assert ax.get_xlabel().startswith("C_M") and ax.get_ylabel().startswith("C_s")
+    assert len(ax.collections) >= 2  # the regime background and the operating points
+    import matplotlib.pyplot as plt
+
+    plt.close("all")

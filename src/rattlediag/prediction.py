@@ -665,11 +665,12 @@ def _map_point(gamma: float, eta: float, e: float, cycles: int, transient: int) 
 
 
 def compute_pr_map(gammas, etas, restitutions, *, cycles: int = 300, transient_cycles: int = 100,
-                   n_jobs: int | None = None, progress=None) -> PRMap:
+                   n_jobs: int | None = None, scheduler: str | None = None, progress=None) -> PRMap:
     """Compute the p_R map with the exact impact model (harmonic driver, start on the drive flank).
 
     ``p_R`` is averaged over the ``cycles - transient_cycles`` cycles after the transient, so in
-    irregular regions it is a time average. Points run in parallel (:func:`rattlediag.sweep.run`).
+    irregular regions it is a time average. Points run in parallel (:func:`rattlediag.sweep.run`),
+    locally or on a Dask cluster (``scheduler`` address).
     """
     from . import sweep
     from .models.impact import __name__ as _impact_name  # noqa: F401  (fail early if absent)
@@ -678,7 +679,7 @@ def compute_pr_map(gammas, etas, restitutions, *, cycles: int = 300, transient_c
     h = np.asarray(etas, dtype=float)
     r = np.asarray(restitutions, dtype=float)
     cases = [(gi, hi, ei, cycles, transient_cycles) for gi in g for hi in h for ei in r]
-    out = sweep.run(_map_point, cases, n_jobs=n_jobs, progress=progress)
+    out = sweep.run(_map_point, cases, n_jobs=n_jobs, scheduler=scheduler, progress=progress)
     shape = (g.size, h.size, r.size)
     pr = np.array([o[0] for o in out]).reshape(shape)
     ipc = np.array([o[1] for o in out]).reshape(shape)

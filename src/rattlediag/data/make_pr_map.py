@@ -4,6 +4,7 @@ Run from the repository root (about a minute on one core)::
 
     .venv/bin/python src/rattlediag/data/make_pr_map.py            # writes src/rattlediag/data/pr_map.npz
     .venv/bin/python src/rattlediag/data/make_pr_map.py --jobs 2 --out /tmp/pr_map.npz
+    .venv/bin/python src/rattlediag/data/make_pr_map.py --scheduler tcp://host:8786   # on a Dask cluster
 
 The grid and the run lengths are the constants below; see README.md in this folder.
 """
@@ -30,6 +31,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parent / "pr_map.npz")
     ap.add_argument("--jobs", type=int, default=1)
+    ap.add_argument("--scheduler", default=None, help="Dask scheduler address (tcp://host:port)")
     a = ap.parse_args(argv)
     t = time.perf_counter()
     n = GAMMAS.size * ETAS.size * RESTITUTIONS.size
@@ -39,7 +41,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{done}/{total} points, {time.perf_counter() - t:.1f} s", file=sys.stderr)
 
     m = compute_pr_map(GAMMAS, ETAS, RESTITUTIONS, cycles=CYCLES, transient_cycles=TRANSIENT_CYCLES,
-                       n_jobs=a.jobs, progress=progress)
+                       n_jobs=a.jobs, scheduler=a.scheduler, progress=progress)
     save_pr_map(m, a.out)
     print(f"wrote {a.out}: {n} points in {time.perf_counter() - t:.1f} s", file=sys.stderr)
     return 0

@@ -65,21 +65,31 @@ def plot_time_history(res, *, gear: int | None = None, window_s: float | None = 
 
 
 def plot_clutch_characteristic(ccfg, *, path=None):
-    """Torque vs twist of the dual-stage clutch with the hysteresis of each stage."""
+    """Torque vs twist of the dual-stage clutch with the hysteresis of each stage.
+
+    Left: both stages; right: the pre-damper (stage 1) enlarged.
+    """
     from ..models.clutch import hysteresis_loop
 
-    phi, up, down = hysteresis_loop(ccfg)
-    fig, ax = new_figure(figsize=(7.0, 4.5))
-    deg = np.degrees(phi)
-    ax.plot(deg, up, label="loading (twist rate > 0)")
-    ax.plot(deg, down, label="unloading (twist rate < 0)")
-    for s in (-1, 1):
-        ax.axvline(s * ccfg.transition_angle_deg, color="0.6", ls="--", lw=0.8)
-    ax.set_xlabel("clutch twist [deg]")
-    ax.set_ylabel("clutch torque [N m]")
-    ax.set_title("dual-stage clutch characteristic")
-    ax.legend()
-    return _finish(fig, ax, path)
+    fig, axs = new_figure(1, 2, figsize=(11.0, 4.5))
+    phi1 = math.radians(ccfg.transition_angle_deg)
+    for ax, amp, title in ((axs[0], 2.5 * phi1, "both stages"), (axs[1], 1.1 * phi1, "pre-damper (stage 1)")):
+        phi, up, down = hysteresis_loop(ccfg, amplitude_rad=amp)
+        deg = np.degrees(phi)
+        ax.plot(deg, up, label="loading (twist rate > 0)")
+        ax.plot(deg, down, label="unloading (twist rate < 0)")
+        for s in (-1, 1):
+            ax.axvline(s * ccfg.transition_angle_deg, color="0.6", ls="--", lw=0.8)
+        ax.set_xlabel("clutch twist [deg]")
+        ax.set_ylabel("clutch torque [N m]")
+        ax.set_title(f"dual-stage clutch: {title}")
+        if amp < 2 * phi1:
+            inside = np.abs(phi) <= phi1
+            lo, hi = float(np.min(down[inside])), float(np.max(up[inside]))
+            pad = 0.3 * (hi - lo)
+            ax.set_ylim(lo - pad, hi + pad)
+        ax.legend(fontsize=8)
+    return _finish(fig, axs, path)
 
 
 def plot_modes(modes, *, path=None):

@@ -76,10 +76,22 @@ def main() -> None:
     t_naive = time.perf_counter() - t
 
     err = float(np.max(np.abs(p - q)) / np.max(np.abs(q)))
+
+    # the whole file path: default config, 10 s, simulation + rattle + engine noise + WAV + sidecar
+    import tempfile
+    from pathlib import Path
+
+    from rattlediag.synthesis.wav import write_render
+
+    with tempfile.TemporaryDirectory() as d:
+        t = time.perf_counter()
+        side = write_render(Path(d) / "bench.wav", cfg, duration_s=dur, fs=fs)
+        t_file = time.perf_counter() - t
     print(f"render 10 s at 48 kHz, 2000 impacts, {path.freqs_hz.size} modes")
     print(f"  rattlediag (recursion + closed-form pulses): {t_fast:7.3f} s  (mean of {reps}; goal < 2 s)")
     print(f"  naive direct evaluation over the ring-down:  {t_naive:7.3f} s")
     print(f"  speed-up: {t_naive / t_fast:6.1f} x   max |difference| / peak = {err:.1e}")
+    print(f"  default config to WAV (simulate + {side['impacts']} impacts + engine noise + write): {t_file:6.3f} s")
 
 
 if __name__ == "__main__":

@@ -318,6 +318,9 @@ def physical_calibration(cfg) -> Calibration:
             "gear_mass_kg": m2,
             "restitution": e,
             "reference": "REFERENCE §1.4 (noise-level mapping, project convention)",
+            **({"note": "a measured transfer function is configured; render uses it, this calibration "
+                        "uses the radiation model and the housing modes"}
+               if (tp.impulse_response_wav or tp.frf_csv) else {}),
         },
     )
 

@@ -314,6 +314,9 @@ def test_default_configuration_rattles_at_idle():
     # the governed idle holds the mean speed: the flywheel drift over the window is < 1 % of a revolution
     assert abs(res.angle_rad[0, -1] - res.angle_rad[0, 0]) < 0.01 * 2 * math.pi
     _assert_contact_state_consistent(res)
+    # the exact (event-based) contact fractions against the sampled contact states
+    for key, code in (("drive", 1), ("separated", 0), ("back", -1)):
+        assert res.contact_fraction[key] == pytest.approx(np.mean(res.contact_state[0] == code), abs=0.01)
 
 
 def test_zero_backlash_gives_no_impacts():
@@ -575,3 +578,13 @@ def test_kernel_agrees_with_solve_ivp_hybrid_reference():
     # kernel at its default rtol 1e-7 against LSODA at 1e-9: observed 1.3e-7 s and 5e-4
     np.testing.assert_allclose(ev.t_s[strong], ref_t[keep], atol=1e-6)  # s
     np.testing.assert_allclose(ev.speed_m_s[strong], ref_v[keep], rtol=5e-3)
+
+
+def test_long_histories_are_recorded_at_a_lower_rate_with_a_warning(monkeypatch):
+    from rattlediag.errors import RattleDiagWarning
+
+    monkeypatch.setattr(D, "MAX_HISTORY_SAMPLES", 1000)
+    with pytest.warns(RattleDiagWarning, match="recording them at 2000 Hz"):
+        res = D.simulate(config.default(), duration_s=0.5, transient_s=0.1, sample_rate_Hz=20000.0)
+    assert res.t_s.size == 1000
+    assert res.impacts_per_s > 0

@@ -85,6 +85,8 @@ __all__ = [
 ]
 
 DOF_BASE = ("flywheel", "hub", "input_gear")
+MAX_HISTORY_SAMPLES = 2_000_000
+"""Largest number of history samples per channel; longer runs are recorded at a lower rate."""
 
 # regime tolerances (documented in the module docstring)
 _PHASE_TOL_RAD = 0.02
@@ -399,7 +401,8 @@ class DrivelineResult:
     period_cycles : int or None
         Period of the selected gear's impacts in firing cycles.
     contact_fraction : dict
-        Fractions of time of the selected gear on the drive flank, separated, on the back flank.
+        Fractions of the recorded time the selected gear spends on the drive flank, separated
+        and on the back flank (exact, from the contact events; they sum to 1).
     groups : dict
         ``gamma``, ``eta``, ``C_M``, ``C_s`` (and ``X1_m``, ``omega_rad_s``) of the selected gear.
     energy : dict
@@ -731,6 +734,15 @@ def simulate_system(
     y, modes, bnext = _initial_state(sysm)
     t_end = transient_s + duration_s
     n_samp = int(math.floor(duration_s * sample_rate_Hz + 1e-9))
+    if n_samp > MAX_HISTORY_SAMPLES:
+        fs_new = MAX_HISTORY_SAMPLES / duration_s
+        warnings.warn(
+            f"histories of {duration_s:g} s at {sample_rate_Hz:g} Hz would hold {n_samp} samples per channel; "
+            f"recording them at {fs_new:.6g} Hz instead (events and contact fractions are not affected)",
+            RattleDiagWarning, stacklevel=2,
+        )
+        sample_rate_Hz = fs_new
+        n_samp = int(math.floor(duration_s * sample_rate_Hz + 1e-9))
     H_q = np.zeros((nq, n_samp))
     H_v = np.zeros((nq, n_samp))
     H_a = np.zeros((nq, n_samp))
@@ -754,6 +766,7 @@ def simulate_system(
     t_marks = sorted(set(m for m in t_marks if m > 0))
     if transient_s == 0:
         y_rec0, acc_rec0, e_rec0 = y.copy(), acc.copy(), _energy_stored(sysm, y, modes, 0.0)
+        modes_rec0 = modes.copy()
     for mark in t_marks:
         while t < mark:
             budget = int(max_steps_per_s * (mark - t)) + 1000
@@ -770,6 +783,7 @@ def simulate_system(
                 raise SolverError(f"driveline run diverged at t={t:.6g} s: {_STATUS_TEXT[st]}")
         if y_rec0 is None and abs(t - transient_s) < 1e-12:
             y_rec0, acc_rec0, e_rec0 = y.copy(), acc.copy(), _energy_stored(sysm, y, modes, t)
+            modes_rec0 = modes.copy()
         if progress is not None:
             progress(t, t_end)
     ev = [np.concatenate(part) for part in ev_parts]
@@ -848,13 +862,13 @@ def simulate_system(
             strong = v >= _SPEED_FLOOR * v.max()
             regimes.append(classify_regime(flank[strong], per))
             periods.append(per)
-        cs = H_c[g]
-        nn = max(cs.size, 1)
-        fracs.append({
-            "drive": float(np.count_nonzero(cs == 1) / nn),
-            "separated": float(np.count_nonzero(cs == 0) / nn),
-            "back": float(np.count_nonzero(cs == -1) / nn),
-        })
+        if gp[g, K.G_B] > 0:
+            fracs.append(_contact_fractions(int(modes_rec0[1 + g]), tg, kg, transient_s, t_end))
+        else:  # no dead zone: the flank in contact follows the sign of x
+            H_c[g] = np.where(H_x[g] >= 0.0, 1, -1).astype(np.int8)
+            nn = max(H_c[g].size, 1)
+            fracs.append({"drive": float(np.count_nonzero(H_c[g] == 1) / nn), "separated": 0.0,
+                          "back": float(np.count_nonzero(H_c[g] == -1) / nn)})
     sel = sysm.selected
     # ---- groups of the selected gear from the input-gear motion
     groups = _groups(sysm, sel, H_a[2], sample_rate_Hz)
@@ -880,6 +894,25 @@ def simulate_system(
         duration_s=duration_s, selected=sel, gear_names=sysm.gear_names, excitation=sysm.excitation,
         stats=stats,
     )
+
+
+def _contact_fractions(mode0: int, t_ev, kind, t0: float, t1: float) -> dict:
+    """Exact fractions of [t0, t1] spent on each flank, from the contact events of one gear."""
+    from . import _driveline_kernels as K
+
+    new_mode = {K.EV_DRIVE_IN: 1, K.EV_DRIVE_OUT: 0, K.EV_BACK_IN: -1, K.EV_BACK_OUT: 0}
+    tot = {1: 0.0, 0: 0.0, -1: 0.0}
+    mode, t_prev = mode0, t0
+    sel = (t_ev >= t0) & (t_ev <= t1)
+    for t, k in zip(t_ev[sel], kind[sel]):
+        tot[mode] += t - t_prev
+        mode, t_prev = new_mode[int(k)], t
+    tot[mode] += t1 - t_prev
+    span = t1 - t0
+    fr = {"drive": tot[1] / span, "separated": tot[0] / span, "back": tot[-1] / span}
+    # remove the rounding so that the three sum to 1 exactly
+    fr["separated"] = 1.0 - fr["drive"] - fr["back"]
+    return {k: float(v) for k, v in fr.items()}
 
 
 def _groups(sysm: DrivelineSystem, g: int, acc3: np.ndarray, fs: float) -> dict:

@@ -66,7 +66,7 @@ def predict_cmd(
     method: str = typer.Option(
         "simulate", "--method", help="simulate (run the model) | map (impact model: look P_R up in the p_R map)."
     ),
-    jobs: Optional[int] = typer.Option(None, "--jobs", help="Parallel local workers (default: the CPUs)."),
+    jobs: Optional[int] = typer.Option(None, "--jobs", help="Parallel local workers (default: automatic: in-process while the points are quick, else one per CPU)."),
     scheduler: Optional[str] = typer.Option(
         None, "--scheduler", help="Dask scheduler address (tcp://host:port): run the points on that cluster."
     ),

@@ -48,7 +48,10 @@ Results
     exactly the energy the mesh damper dissipates in an isolated contact; the
     integrated force and damper dissipation of each contact episode are kept in
     ``events[g].extra`` (``contact_impulse_N_s``, ``contact_dissipation_J``) and the
-    tests compare the two.
+    tests compare the two.  An impact ``sticks`` when its contact episode lasts more
+    than three isolated-contact durations ``t_c`` (always for e = 0).  Contact
+    fractions are exact time fractions from the contact events.  Angles in the
+    histories are deviations from the nominal rotation.
     Regime (flank-based, per gear): ``no_impact`` without impacts; ``double_sided``
     if a back-flank impact reaches 2 % of the fastest impact speed, else
     ``single_sided``; ``irregular`` if the impact pattern in the second half of the

@@ -203,3 +203,21 @@ def test_loudness_in_the_sidecar(cli, tmp_path):
     assert ld["rattle_sone"] == pytest.approx(levels.loudness_zwst(p, fs)[0], rel=5e-3)
     assert ld["total_sone"] == pytest.approx(ld["rattle_sone"], rel=1e-9)  # no engine noise
     assert cli("render", "-o", tmp_path / "n.wav", "--duration", "1", "--json").json()["loudness"] is None
+
+
+def test_round_trip_render_then_analyze(cli, tmp_path):
+    # synthesis -> analysis: the diagnostics find the engine speed, the level and the rattle
+    wav = tmp_path / "idle.wav"
+    side = cli("render", "-o", wav, "--duration", "6", "--speed-rpm", "800", "--json").json()
+    r = cli("analyze", wav, "--json")
+    if r.exit_code != 0 and "No such command" in r.stderr:  # pragma: no cover - analysis not in this build
+        pytest.skip("analyze command not available")
+    assert r.exit_code == 0, r.stderr
+    a = r.json()
+    assert a["sample_rate_Hz"] == 48000 and a["duration_s"] == pytest.approx(6.0)
+    # both exact A-weighted Leq of the same samples (float32 in the file): 0.05 dB
+    p, fs = sf.read(wav, dtype="float64")
+    assert a["level_dBA"] == pytest.approx(levels.leq_db(p, fs, weighting="A"), abs=0.05)
+    assert a["level_dBA"] == pytest.approx(side["rendered_level_dBA"], abs=0.1)  # class-1 filter meter
+    assert a["rpm"]["median"] == pytest.approx(800.0, rel=0.01)  # speed estimated from the sound alone
+    assert a["rattle"]["detected"] is True

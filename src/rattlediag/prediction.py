@@ -409,6 +409,7 @@ class FitResult:
     n_skipped: int
 
     def to_dict(self) -> dict:
+        """JSON-ready fit report (constants, standard errors, residuals)."""
         return {
             "slope_dB_per_decade": self.slope_dB_per_decade,
             "offset_dB": self.offset_dB,
@@ -611,6 +612,7 @@ class PRMap:
     meta: dict
 
     def domain_text(self) -> str:
+        """The grid's extent, for messages."""
         return (f"Gamma {self.gamma[0]:g}..{self.gamma[-1]:g}, eta {self.eta[0]:g}..{self.eta[-1]:g}, "
                 f"e {self.restitution[0]:g}..{self.restitution[-1]:g}")
 
@@ -653,6 +655,7 @@ class PRMap:
         return out
 
     def impacts_per_cycle_at(self, gamma: float, eta: float, restitution: float) -> float:
+        """Impacts per forcing cycle, interpolated like :meth:`lookup` (0 for Gamma <= 1)."""
         if gamma <= 1.0:
             return 0.0
         return self._interp(self.impacts_per_cycle, gamma, eta, restitution)
@@ -779,6 +782,7 @@ class OperatingPoint:
     method: str = "simulate"
 
     def to_dict(self) -> dict:
+        """The SPEC ``operating_points`` entry (JSON-ready)."""
         import dataclasses
 
         return dataclasses.asdict(self)

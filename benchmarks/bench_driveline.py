@@ -136,12 +136,14 @@ def main():
 
     # 1. real-time factor
     for fs in (cfg.driveline.sample_rate_Hz, 1000.0):
-        best = math.inf
+        best = best_cpu = math.inf
         for _ in range(args.repeat):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             res = D.simulate(cfg, duration_s=9.0, transient_s=1.0, sample_rate_Hz=fs)
             best = min(best, time.perf_counter() - t0)
-        print(f"kernel: 10 s simulated (histories at {fs:g} Hz) in {best:.3f} s -> {10.0 / best:.1f} x real time; "
+            best_cpu = min(best_cpu, time.process_time() - c0)
+        print(f"kernel: 10 s simulated (histories at {fs:g} Hz) in {best:.3f} s wall, {best_cpu:.3f} s CPU -> "
+              f"{10.0 / best:.1f} x real time ({10.0 / best_cpu:.1f} x on CPU time); "
               f"{res.stats['steps']} steps, {res.stats['contact_events']} contact events, regime {res.regime}")
 
     # 2./3. the short span, kernel vs solve_ivp, accuracy against a tight reference

@@ -414,5 +414,5 @@ def build_path(tp_cfg, *, fs: float):
         radiation_efficiency=float(tp_cfg.radiation_efficiency),
         distance_m=float(tp_cfg.distance_m),
         radiating_area_m2=float(tp_cfg.radiating_area_m2),
-        rho_c=float(getattr(tp_cfg, "rho_c_Pa_s_per_m", RHO_C)),
+        rho_c=RHO_C,
     )

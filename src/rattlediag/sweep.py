@@ -19,8 +19,9 @@ from .errors import ParameterError
 
 __all__ = ["speed_cases", "run", "default_jobs", "POOL_STARTUP_S"]
 
-POOL_STARTUP_S = 1.5
-"""Rough cost of starting joblib's process pool (workers import numpy, scipy, numba caches) [s]."""
+POOL_STARTUP_S = 2.5
+"""Rough cost of starting joblib's process pool (workers import numpy, scipy, numba caches) [s];
+measured 2 to 3 s on the 2-core machine of the benchmarks."""
 
 
 def speed_cases(cfg, speeds_rpm: Sequence[float]) -> list:

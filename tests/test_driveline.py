@@ -412,8 +412,9 @@ def test_diverging_state_is_a_solver_error():
     sysm = D.build_system(config.default())
     p = sysm.p.copy()
     p[K.P_CS] = -50.0  # negative shaft damping: an unstable system (not reachable from a config)
-    with pytest.raises(SolverError, match="diverged"):
+    with pytest.raises(SolverError, match="diverged") as info:
         D.simulate_system(dataclasses.replace(sysm, p=p), duration_s=1.0, transient_s=0.0, sample_rate_Hz=100.0)
+    assert "nan" not in str(info.value).lower()
 
 
 def test_mesh_that_cannot_be_built_names_the_gear():

@@ -654,9 +654,24 @@ _STATUS_TEXT = {
     3: "the state became non-finite",
     4: "the step size fell below the floating-point resolution (a stiffness is too high?)",
     5: "the flywheel speed fluctuation exceeded 90 % of the mean speed (the engine would stall): "
-       "driveline.flywheel_inertia_kg_m2 is too small for the engine torque",
+       "driveline.flywheel_inertia_kg_m2={i1:g} may be too small for the engine torque, or the system is unstable",
     6: "the step budget was exhausted (a stiffness or damping is too high for the integrator?)",
 }
+
+
+def _bad_state(sysm: DrivelineSystem, y: np.ndarray) -> str:
+    """Which state failed: the first non-finite one, else the largest vibratory speed."""
+    names = DOF_BASE + sysm.gear_names
+    nq = len(names)
+    bad = np.nonzero(~np.isfinite(y))[0]
+    if bad.size == 0:
+        w = np.abs(y[nq: 2 * nq])
+        k = int(np.argmax(w))
+        return f" (largest vibratory speed: the {names[k]}, {w[k]:.3g} rad/s)"
+    i = int(bad[0])
+    what = (f"the {names[i]} angle" if i < nq else f"the {names[i - nq]} speed" if i < 2 * nq
+            else "an internal state")
+    return f" (first non-finite: {what})"
 
 
 def _energy_stored(sysm: DrivelineSystem, y: np.ndarray, modes: np.ndarray, t: float) -> float:
@@ -783,7 +798,8 @@ def simulate_system(
             for part, b in zip(ev_parts, bufs):
                 part.append(b[:ne].copy())
             if st in _STATUS_TEXT:
-                raise SolverError(f"driveline run diverged at t={t:.6g} s: {_STATUS_TEXT[st]}")
+                text = _STATUS_TEXT[st].format(i1=p[K.P_I1])
+                raise SolverError(f"driveline run diverged at t={t:.6g} s: {text}{_bad_state(sysm, y)}")
         if y_rec0 is None and abs(t - transient_s) < 1e-12:
             y_rec0, acc_rec0, e_rec0 = y.copy(), acc.copy(), _energy_stored(sysm, y, modes, t)
             modes_rec0 = modes.copy()

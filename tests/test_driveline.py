@@ -589,3 +589,26 @@ def test_long_histories_are_recorded_at_a_lower_rate_with_a_warning(monkeypatch)
         res = D.simulate(config.default(), duration_s=0.5, transient_s=0.1, sample_rate_Hz=20000.0)
     assert res.t_s.size == 1000
     assert res.impacts_per_s > 0
+
+
+@pytest.mark.parametrize("gamma, eta, e", [(1.5, 10.0, 0.0), (2.0, 0.5, 0.0), (3.0, 2.0, 0.6)],
+                         ids=["one-sided-sticking", "paper-example", "two-sided-bouncing"])
+def test_agrees_with_the_impact_model_module(gamma, eta, e):
+    """Same regime, impacts per cycle and impact speeds as engineer I's exact event-driven
+    impact model (rattlediag.models.impact), for a light gear on a stiff mesh (3e10 N/m)."""
+    impact = pytest.importorskip("rattlediag.models.impact")
+    ref = impact.simulate_dimless(gamma, eta, e, cycles=60, transient_cycles=40).to_dict()
+    cfg, v0 = _prescribed(gamma, e, eta, k=3e10)
+    res = D.simulate(cfg, duration_s=20 / FIRING_HZ_800, transient_s=1.0, sample_rate_Hz=2000.0,
+                     prescribed_input={"amplitude_m": X1, "frequency_Hz": FIRING_HZ_800})
+    ev = res.events[0]
+    strong = ev.speed_m_s > 1e-3 * v0
+    assert res.regime == ref["regime"]
+    assert strong.sum() / 20 == pytest.approx(ref["impacts_per_cycle"], abs=0.05)
+    assert ref["period_cycles"] == res.period_cycles == 1
+    # one cycle of the periodic pattern from each: the same impact speeds (sorted)
+    last = max(i["cycle"] for i in ref["impacts"]) - 1
+    want = np.sort([i["speed_rel"] for i in ref["impacts"] if i["cycle"] == last and i["speed_rel"] > 1e-3])
+    cyc = np.floor(FIRING_HZ_800 * ev.t_s).astype(int)
+    got = np.sort(ev.speed_m_s[strong & (cyc == cyc.max() - 1)] / v0)
+    np.testing.assert_allclose(got, want, rtol=2e-3)  # penalty contact at 3e10 N/m vs rigid impacts

@@ -272,7 +272,15 @@ def spl_time(p, fs, *, weighting: str = "A", time_weighting: str = "fast"):
 def third_octave_centres_hz(f_min: float = 25.0, f_max: float = 20000.0) -> np.ndarray:
     """Exact base-10 1/3-octave mid-band frequencies ``1000 * 10**(n/10)`` [Hz] in a range.
 
-    Bands whose nominal frequency lies in ``[f_min, f_max]`` are returned (IEC 61260-1:2014, 5.4).
+    Parameters
+    ----------
+    f_min, f_max : float
+        Range [Hz]; bands whose nominal frequency lies inside are returned (IEC 61260-1:2014, 5.4).
+
+    Returns
+    -------
+    ndarray
+        Mid-band frequencies [Hz], increasing.
     """
     n = np.arange(math.floor(10 * math.log10(f_min / 1000.0) - 1e-9) - 1, math.ceil(10 * math.log10(f_max / 1000.0)) + 2)
     fm = 1000.0 * 10.0 ** (n / 10.0)

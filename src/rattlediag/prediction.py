@@ -283,6 +283,16 @@ def physical_calibration(cfg) -> Calibration:
     The A-weighting correction ``Delta_A`` is that of one impact's pressure pulse (housing modes x
     half-sine contact pulse of the selected gear). Hence ``k = 10`` and
     ``K = 10 log10(sigma rho c P0 / (2 pi R^2 p0^2)) + Delta_A``.
+
+    Parameters
+    ----------
+    cfg : rattlediag.config.Config
+        Configuration: ``[transfer_path]`` (modes, radiation efficiency, distance, area), the
+        selected gear (pulse) and ``calibration.reference_power_W``.
+
+    Returns
+    -------
+    Calibration
     """
     from .synthesis.transfer import ModalPath, hemisphere_radius_m
 
@@ -326,7 +336,19 @@ def physical_calibration(cfg) -> Calibration:
 
 
 def calibration_from_config(cfg, *, source_file: str | None = None) -> Calibration:
-    """The calibration a configuration asks for: physical, or the fitted constants it holds."""
+    """The calibration a configuration asks for: physical, or the fitted constants it holds.
+
+    Parameters
+    ----------
+    cfg : rattlediag.config.Config
+        Configuration (``[calibration]`` table).
+    source_file : str, optional
+        File the fitted constants were read from (reported in the details).
+
+    Returns
+    -------
+    Calibration
+    """
     c = cfg.calibration
     if c.source == "physical":
         return physical_calibration(cfg)
@@ -346,6 +368,17 @@ def load_calibration(path: str | Path, cfg) -> Calibration:
     """Read a calibration file (``rattlediag calibrate`` output: a TOML with a ``[calibration]`` table).
 
     The table is validated like the configuration's; other tables are refused.
+
+    Parameters
+    ----------
+    path : str or Path
+        The calibration file.
+    cfg : rattlediag.config.Config
+        Configuration it applies to (for the physical fall-back and the defaults).
+
+    Returns
+    -------
+    Calibration
     """
     import tomllib
 
@@ -499,6 +532,13 @@ def read_stand_csv(path: str | Path, *, pr_map: "PRMap | None" = None) -> dict:
     (gear mass on the line of action, driver amplitude and frequency), from which
     ``P_R = p_R(Gamma, eta, e) m2 X1^2 omega^3`` is looked up in the p_R map. Other columns
     (e.g. ``speed_rpm``) are kept as labels.
+
+    Parameters
+    ----------
+    path : str or Path
+        The CSV file.
+    pr_map : PRMap, optional
+        Map for the group columns (default: the shipped one).
 
     Returns
     -------
@@ -677,6 +717,23 @@ def compute_pr_map(gammas, etas, restitutions, *, cycles: int = 300, transient_c
     ``p_R`` is averaged over the ``cycles - transient_cycles`` cycles after the transient, so in
     irregular regions it is a time average. Points run in parallel (:func:`rattlediag.sweep.run`),
     locally or on a Dask cluster (``scheduler`` address).
+
+    Parameters
+    ----------
+    gammas, etas, restitutions : array_like
+        Grid axes (increasing): Gamma, eta, e.
+    cycles, transient_cycles : int
+        Forcing cycles simulated / discarded per point.
+    n_jobs : int, optional
+        Local workers (see :func:`rattlediag.sweep.run`).
+    scheduler : str, optional
+        Dask scheduler address.
+    progress : callable, optional
+        ``progress(done, total)``.
+
+    Returns
+    -------
+    PRMap
     """
     from . import sweep
     from .models.impact import __name__ as _impact_name  # noqa: F401  (fail early if absent)
@@ -702,7 +759,19 @@ def compute_pr_map(gammas, etas, restitutions, *, cycles: int = 300, transient_c
 
 
 def save_pr_map(m: PRMap, path: str | Path) -> Path:
-    """Write a p_R map as a compressed ``.npz`` (atomically)."""
+    """Write a p_R map as a compressed ``.npz`` (atomically).
+
+    Parameters
+    ----------
+    m : PRMap
+        The map.
+    path : str or Path
+        Output file.
+
+    Returns
+    -------
+    Path
+    """
     import io
 
     from ._files import atomic_write_bytes

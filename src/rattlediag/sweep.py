@@ -25,14 +25,32 @@ measured 2 to 3 s on the 2-core machine of the benchmarks."""
 
 
 def speed_cases(cfg, speeds_rpm: Sequence[float]) -> list:
-    """One configuration per engine speed (``engine.speed_rpm`` replaced and validated)."""
+    """One configuration per engine speed (``engine.speed_rpm`` replaced and validated).
+
+    Parameters
+    ----------
+    cfg : rattlediag.config.Config
+        Base configuration.
+    speeds_rpm : sequence of float
+        Engine speeds [rpm].
+
+    Returns
+    -------
+    list of Config
+    """
     from . import config
 
     return [config.replace(cfg, "engine.speed_rpm", float(s)) for s in speeds_rpm]
 
 
 def default_jobs(n_tasks: int) -> int:
-    """Workers used by default: the CPUs available, at most one per task."""
+    """Workers used by default: the CPUs available, at most one per task.
+
+    Parameters
+    ----------
+    n_tasks : int
+        Number of tasks to run.
+    """
     try:
         cpus = len(os.sched_getaffinity(0))
     except AttributeError:  # pragma: no cover - not Linux

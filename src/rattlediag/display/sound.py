@@ -62,6 +62,17 @@ def plot_regime_map(result, *, restitution: float, pr_map=None, ax=None):
     The background is the regime of the harmonic impact model (p_R map, nearest grid point at the
     restitution closest to ``restitution``), with the rattle threshold ``Gamma = 1/(C_M C_s) = 1``.
 
+    Parameters
+    ----------
+    result : rattlediag.prediction.PredictResult
+        Operating points.
+    restitution : float
+        Restitution of the gear (selects the map's slice).
+    pr_map : PRMap, optional
+        Map (default: the shipped one).
+    ax : Axes, optional
+        Where to draw.
+
     Returns
     -------
     Axes
@@ -105,12 +116,30 @@ def plot_regime_map(result, *, restitution: float, pr_map=None, ax=None):
 
 
 def save_level_vs_speed(result, path: str | Path) -> Path:
-    """Write :func:`plot_level_vs_speed` as PNG (atomically)."""
+    """Write :func:`plot_level_vs_speed` as PNG (atomically).
+
+    Parameters
+    ----------
+    result : rattlediag.prediction.PredictResult
+        Operating points.
+    path : str or Path
+        Output PNG.
+    """
     ax_l, _ = plot_level_vs_speed(result)
     return save(ax_l.figure, path)
 
 
 def save_regime_map(result, path: str | Path, *, restitution: float) -> Path:
-    """Write :func:`plot_regime_map` as PNG (atomically)."""
+    """Write :func:`plot_regime_map` as PNG (atomically).
+
+    Parameters
+    ----------
+    result : rattlediag.prediction.PredictResult
+        Operating points.
+    path : str or Path
+        Output PNG.
+    restitution : float
+        Restitution of the gear.
+    """
     ax = plot_regime_map(result, restitution=restitution)
     return save(ax.figure, path)

@@ -123,7 +123,27 @@ def engine_noise(*, speed_rpm: float, cylinders: int, strokes: int, fs: float, d
                  level_dBA: float, seed: int = 0, t0_s: float = 0.0) -> np.ndarray:
     """Engine noise [Pa] of ``duration_s`` seconds at the A-weighted level ``level_dBA``.
 
-    See :class:`EngineNoise` for the parameters.
+    Parameters
+    ----------
+    speed_rpm : float
+        Engine speed [rpm].
+    cylinders, strokes : int
+        Engine layout.
+    fs : float
+        Sample rate [Hz].
+    duration_s : float
+        Duration [s].
+    level_dBA : float
+        A-weighted level [dB re 20 µPa].
+    seed : int
+        Seed of the phases and the noise.
+    t0_s : float
+        Time of the first sample [s].
+
+    Returns
+    -------
+    ndarray
+        Sound pressure [Pa].
     """
     if not duration_s > 0:
         raise ParameterError(f"duration_s={duration_s!r} must be > 0")

@@ -48,6 +48,13 @@ def infer_restitution(events: ImpactEvents, default: float = 0.5) -> float:
 
     With a driver of infinite inertia the impulse on the gear is ``J = m (1 + e) v``; a value
     stored in ``events.extra["restitution"]`` wins, ``default`` is used without events.
+
+    Parameters
+    ----------
+    events : ImpactEvents
+        Impacts.
+    default : float
+        Value without usable impacts.
     """
     if "restitution" in events.extra:
         return float(events.extra["restitution"])
@@ -77,7 +84,25 @@ class Source:
 
 
 def prepare_sources(events, path, *, fs: float, t0_s: float, restitution: float | None = None) -> list[Source]:
-    """Turn one or several :class:`ImpactEvents` into render sources for ``path``."""
+    """Turn one or several :class:`ImpactEvents` into render sources for ``path``.
+
+    Parameters
+    ----------
+    events : ImpactEvents or sequence of ImpactEvents
+        Impacts.
+    path : ModalPath or MeasuredPath
+        Transfer path (sets the amplitude convention).
+    fs : float
+        Sample rate [Hz].
+    t0_s : float
+        Time of sample 0 [s].
+    restitution : float, optional
+        Restitution for the contact duration (default: inferred per object).
+
+    Returns
+    -------
+    list of Source
+    """
     if isinstance(events, ImpactEvents):
         events = (events,)
     out = []
@@ -298,6 +323,17 @@ def expected_level(events, path, *, t0_s: float | None = None, duration_s: float
     A-weighting correction of the pulse spectrum; for a measured path the energies of the
     force pulses through it. Only impacts inside ``[t0_s, t0_s + duration_s)`` count (default:
     the events' own window).
+
+    Parameters
+    ----------
+    events : ImpactEvents or sequence of ImpactEvents
+        Impacts.
+    path : ModalPath or MeasuredPath
+        Transfer path.
+    t0_s, duration_s : float, optional
+        Window [s] (default: the first object's observation window).
+    restitution : float, optional
+        Restitution for the contact duration (default: inferred).
 
     Returns
     -------

@@ -127,13 +127,30 @@ def pulse_integral(tau, s, tc: float):
 
 
 def pulse_spectrum(f_hz, tc: float) -> np.ndarray:
-    """Fourier transform of the unit-area half-sine pulse of duration ``tc`` (1 at 0 Hz)."""
+    """Fourier transform of the unit-area half-sine pulse of duration ``tc`` (1 at 0 Hz).
+
+    Parameters
+    ----------
+    f_hz : float or ndarray
+        Frequency [Hz].
+    tc : float
+        Pulse duration [s].
+    """
     return pulse_integral(tc, 2j * math.pi * np.asarray(f_hz, dtype=float), tc)
 
 
 def hemisphere_radius_m(distance_m: float, radiating_area_m2: float) -> float:
     """Radius of the hemisphere through the listener: ``r + sqrt(S / (2 pi))`` [m].
 
+    Parameters
+    ----------
+    distance_m : float
+        Listener distance ``r`` from the housing surface [m].
+    radiating_area_m2 : float
+        Radiating area ``S`` [m^2].
+
+    Notes
+    -----
     The housing is taken as a hemispherical radiator of area ``S``; the listener is at distance
     ``r`` from its surface, so the power spreads over a hemisphere of radius ``r + a``.
     """
@@ -307,6 +324,15 @@ class MeasuredPath:
 def load_impulse_response_wav(path: str | Path) -> MeasuredPath:
     """Read a measured impulse response [Pa/(N s)] from a WAV file (first channel).
 
+    Parameters
+    ----------
+    path : str or Path
+        The WAV file; sample values are the response in Pa/(N s).
+
+    Returns
+    -------
+    MeasuredPath
+
     Raises
     ------
     DataFileError
@@ -337,6 +363,17 @@ def load_frf_csv(path: str | Path, *, fs: float) -> MeasuredPath:
     The FRF is interpolated (real and imaginary parts, linearly) onto an FFT grid at sample rate
     ``fs``; above its last frequency the response is zero. Frequencies must increase strictly
     and start at or above 0 Hz.
+
+    Parameters
+    ----------
+    path : str or Path
+        The CSV file, header ``f_Hz,re,im``.
+    fs : float
+        Sample rate [Hz] of the impulse response built from it.
+
+    Returns
+    -------
+    MeasuredPath
 
     Raises
     ------

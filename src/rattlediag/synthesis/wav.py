@@ -25,12 +25,30 @@ MIN_SAMPLE_RATE_HZ = 16000.0
 
 
 def sidecar_path(wav: str | Path) -> Path:
-    """``FILE.json`` beside ``FILE.wav``."""
+    """``FILE.json`` beside ``FILE.wav``.
+
+    Parameters
+    ----------
+    wav : str or Path
+        The WAV path.
+    """
     return Path(wav).with_suffix(".json")
 
 
 def check_output_path(wav: str | Path, *, flag: str = "-o") -> Path:
-    """Validate an output WAV path before any work: suffix, folder, not an input file."""
+    """Validate an output WAV path before any work: suffix, folder (exists, writable), not an input.
+
+    Parameters
+    ----------
+    wav : str or Path
+        Output WAV path.
+    flag : str
+        Option name used in messages.
+
+    Returns
+    -------
+    Path
+    """
     from .._files import guard_not_input
 
     p = Path(wav)

@@ -122,3 +122,4 @@ def test_out_never_overwrites_the_config(cli, tmp_path):
     r = cli("simulate", cfg, "--model", "driveline", "--duration", "0.05", "--out", tmp_path)
     assert r.exit_code == 2 and "input file" in r.stderr
     assert cfg.read_text() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["driveline.json"]  # refused before writing anything

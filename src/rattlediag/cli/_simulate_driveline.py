@@ -8,6 +8,8 @@ HISTORY_CSV = "driveline_history.csv"
 EVENTS_CSV = "driveline_impacts.csv"
 RESULT_JSON = "driveline.json"
 MODES_JSON = "driveline_modes.json"
+PNG_FILES = ("driveline_phase_plane.png", "driveline_time_history.png", "driveline_clutch.png", "driveline_modes.png")
+OUTPUT_FILES = (HISTORY_CSV, EVENTS_CSV, RESULT_JSON, MODES_JSON) + PNG_FILES
 
 
 def run_driveline(
@@ -43,6 +45,11 @@ def run_driveline(
     if speed_rpm is not None and not (0 < speed_rpm <= 10000):
         raise ParameterError(f"--speed-rpm={speed_rpm} must be in (0, 10000]")
     folder = out_dir(out)
+    if folder is not None:  # refuse before computing if an output would overwrite an input
+        from .._files import guard_not_input
+
+        for name in OUTPUT_FILES:
+            guard_not_input(folder / name)
     _config  # noqa: B018 (kept for symmetry with other commands)
 
     from ..models import driveline

@@ -27,9 +27,8 @@ def run_driveline(
     """
     import dataclasses
 
-    from .. import config as _config
     from ..errors import ParameterError
-    from ._app import emit_json, load_config, out_dir, progress, stderr_console
+    from ._app import emit_json, load_config, out_dir, progress
 
     cfg = load_config(config_file)
     if restitution is not None:
@@ -50,7 +49,6 @@ def run_driveline(
 
         for name in OUTPUT_FILES:
             guard_not_input(folder / name)
-    _config  # noqa: B018 (kept for symmetry with other commands)
 
     from ..models import driveline
 
@@ -67,10 +65,10 @@ def run_driveline(
     if as_json:
         emit_json(doc)
     else:
-        _summary(doc, stderr_console())
+        _summary(doc)
 
 
-def _summary(doc: dict, console) -> None:
+def _summary(doc: dict) -> None:
     import typer
 
     cf = doc["contact_fraction"]
@@ -86,7 +84,6 @@ def _summary(doc: dict, console) -> None:
     for f in doc.get("files", []):
         lines.append(f"  wrote          {f}")
     typer.echo("\n".join(lines))
-    _ = console
 
 
 def _write_outputs(res, cfg, folder: Path, doc: dict) -> list[str]:

@@ -264,7 +264,6 @@ def rhs(t, y, modes, p, gp, table, pit, dy, aux):
     td3 = p[P_TD3] * smooth_sign(w3abs, p[P_VDRAG]) + p[P_CH3] * w3abs
     diss = fr * vc + cc * vc * vc + p[P_CS] * (w2 - w3) * (w2 - w3) + td3 * w3abs
     mesh_t3 = 0.0
-    theta3 = om * t + ph3
     for g in range(G):
         r3 = gp[g, G_R3]
         r4 = gp[g, G_R4]
@@ -319,7 +318,6 @@ def rhs(t, y, modes, p, gp, table, pit, dy, aux):
     dy[2 * nq + 1] = -p[P_GKI] * w1
     dy[2 * nq + 2] = tin * (om + w1)
     dy[2 * nq + 3] = diss
-    _ = theta3
 
 
 # --------------------------------------------------------------------------- #

@@ -274,7 +274,10 @@ def build_system(
             raise ParameterError(f"{key} ({g.name!r}): {exc}") from None
         r3, r4 = geo.base_radius_driver_m, geo.base_radius_loose_m
         om4 = omega * r3 / r4
-        m_e = g.inertia_kg_m2 / r4**2 if presc else _mesh.reduced_mass(r3, d.input_gear_inertia_kg_m2, r4, g.inertia_kg_m2)
+        if presc:  # infinitely heavy driver
+            m_e = g.inertia_kg_m2 / r4**2
+        else:
+            m_e = _mesh.reduced_mass(r3, d.input_gear_inertia_kg_m2, r4, g.inertia_kg_m2)
         cg = _mesh.contact_damping(g.restitution, g.mesh_stiffness_N_per_m, m_e)
         td4 = g.drag_torque_Nm + g.drag_coefficient_Nm_s_per_rad * om4
         row = gp[gi]
@@ -590,7 +593,6 @@ def _initial_state(sysm: DrivelineSystem):
     modes = np.zeros(1 + 2 * G, dtype=np.int64)
     bnext = np.zeros(G)
     presc = p[K.P_PRESC] > 0.5
-    om = p[K.P_OMEGA]
     t_c = p[K.P_TLOAD]  # torque through clutch and shaft
     k1, k2, phi1 = p[K.P_KC1], p[K.P_KC2], p[K.P_PHI1]
     if abs(t_c) <= k1 * phi1:
@@ -645,8 +647,6 @@ def _initial_state(sysm: DrivelineSystem):
         y[nq + 3 + g] = (r3 * w3 + v_sep) / r4
         if b <= 0:
             modes[1 + g] = 1
-    y[2 * nq] = 0.0
-    _ = om
     return y, modes, bnext
 
 

@@ -15,17 +15,39 @@ def test_train_and_test_seeds_are_disjoint():
     assert not set(TRAIN_SEEDS) & set(TEST_SEEDS) and not set(DEV_SEEDS) & set(TEST_SEEDS)
 
 
-@pytest.mark.slow
-def test_recall_and_precision_on_held_out_cases():
+RENDER_TEST_SEEDS = range(20000, 20100)  # a subset of TEST_SEEDS for the slower rendered cases
+
+
+def _score(cases):
     tp = fp = fn = 0
-    for seed in TEST_SEEDS:  # never used in tuning (training used TRAIN_SEEDS)
+    for detected, truth in cases:
+        tp += detected and truth
+        fp += detected and not truth
+        fn += (not detected) and truth
+    return tp / (tp + fn), tp / (tp + fp)
+
+
+@pytest.mark.slow
+def test_recall_and_precision_on_held_out_synthetic_cases():
+    cases = []
+    for seed in TEST_SEEDS:  # never used in tuning (training TRAIN_SEEDS, design DEV_SEEDS)
         s = random_case(seed)
         r = analyze_array(s.p, s.fs, cylinders=s.params["cylinders"], strokes=s.params["strokes"])
-        d = r.verdict.detected
-        tp += d and s.rattle
-        fp += d and not s.rattle
-        fn += (not d) and s.rattle
-    recall, precision = tp / (tp + fn), tp / (tp + fp)
+        cases.append((r.verdict.detected, s.rattle))
+    recall, precision = _score(cases)
+    assert recall >= 0.9 and precision >= 0.9, (recall, precision)
+
+
+@pytest.mark.slow
+def test_recall_and_precision_on_held_out_rendered_cases():
+    from rattlediag.analysis._training import render_case
+
+    cases = []
+    for seed in RENDER_TEST_SEEDS:
+        p, fs, label, _ = render_case(seed)
+        cases.append((analyze_array(p, fs).verdict.detected, label))
+    assert sum(t for _, t in cases) >= 20  # both classes represented
+    recall, precision = _score(cases)
     assert recall >= 0.9 and precision >= 0.9, (recall, precision)
 
 

@@ -1,8 +1,9 @@
 """Training of the rattle classifier (logistic regression on the rattle features).
 
 Run ``python -m rattlediag.analysis._training`` to refit: it prints the model
-dictionary that :data:`rattlediag.analysis.rattle._MODEL` holds.  Training set:
-:func:`rattlediag.analysis.synth.random_case` seeds 0..199 (16 kHz, 4 s).
+dictionary that :data:`rattlediag.analysis.rattle._MODEL` holds.  Training set: seeds 0..199 of both
+:func:`rattlediag.analysis.synth.random_case` (the detector's own generator) and
+:func:`render_case` (the project's simulator and sound chain), 16 kHz, 4 s.
 Development set (looked at while the features and the impact detector were
 designed): seeds 10000..10199.  Test set: seeds 20000..20199, evaluated only by
 ``tests/test_analysis_rattle.py``; neither tuning nor feature design used it.
@@ -17,14 +18,69 @@ DEV_SEEDS = range(10000, 10200)
 TEST_SEEDS = range(20000, 20200)
 
 
-def case_features(seed: int):
-    """Features and label of one generated case."""
+def case_features(seed: int, source: str = "synth"):
+    """Features, label and analysis of one case: ``source`` "synth" (:func:`synth.random_case`)
+    or "render" (:func:`render_case`, the project's sound chain)."""
     from .pipeline import analyze_array
     from .synth import random_case
 
+    if source == "render":
+        p, fs, label, _ = render_case(seed)
+        r = analyze_array(p, fs)
+        return r.features, label, r
     s = random_case(seed)
     r = analyze_array(s.p, s.fs, cylinders=s.params["cylinders"], strokes=s.params["strokes"])
     return r.features, s.rattle, r
+
+
+def render_case(seed: int, *, fs: float = 16000.0, duration_s: float = 4.0, rattle: bool | None = None):
+    """A case rendered by the project's own sound chain (:func:`rattlediag.synthesis.wav.write_render`).
+
+    Impact model at 650..950 rpm with varied drag torque and restitution, rattle alone, then
+    the synthesis module's engine noise mixed in so that the rattle's expected A-weighted
+    level is -6..+10 dB re the engine noise.  No-rattle cases use a drag torque of 5 N m
+    (Gamma < 1, no impacts) and engine noise only.
+
+    Returns
+    -------
+    p : ndarray
+        Sound pressure [Pa].
+    fs : float
+        Sample rate [Hz].
+    label : bool
+        The simulation produced impacts.
+    side : dict
+        The render sidecar.
+    """
+    import tempfile
+    from pathlib import Path
+
+    from .. import config
+    from ..synthesis.engine_noise import engine_noise
+    from ..synthesis.wav import write_render
+    from .io import read_signal
+
+    rng = np.random.default_rng(seed + 104729)
+    if rattle is None:
+        rattle = bool(rng.random() < 0.5)
+    cfg = config.default()
+    drag = float(rng.uniform(0.005, 0.06)) if rattle else 5.0
+    cfg = config.replace(cfg, "loose_gears.0.drag_torque_Nm", drag)
+    cfg = config.replace(cfg, "loose_gears.0.restitution", float(rng.uniform(0.3, 0.8)))
+    speed = float(rng.uniform(650, 950))
+    rel = float(rng.uniform(-6, 10))
+    with tempfile.TemporaryDirectory() as d:
+        w = Path(d) / "r.wav"
+        side = write_render(w, cfg, model="impact", speed_rpm=speed, duration_s=duration_s, fs=fs,
+                            engine_noise=False, seed=seed)
+        p, _ = read_signal(w)
+    lr = side.get("rendered_rattle_level_dBA")
+    label = bool(side["impacts"] > 0 and lr is not None and np.isfinite(lr))
+    level = (lr - rel) if label else float(rng.uniform(60, 80))
+    e = cfg.engine
+    p = p + engine_noise(speed_rpm=speed, cylinders=e.cylinders, strokes=e.strokes, fs=fs, duration_s=duration_s,
+                         level_dBA=level, seed=seed, t0_s=side.get("t0_s", 0.0))
+    return p, fs, label, side
 
 
 def fit_logistic(X: np.ndarray, y: np.ndarray, *, l2: float = 1e-2, iters: int = 50) -> dict:
@@ -43,13 +99,62 @@ def fit_logistic(X: np.ndarray, y: np.ndarray, *, l2: float = 1e-2, iters: int =
             "intercept": round(float(w[0]), 6)}
 
 
+SOURCES = ("synth", "render")
+
+
+def dataset(seeds, *, n_jobs: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """Feature matrix and labels of ``seeds`` for both sources (synth first, then render)."""
+    from joblib import Parallel, delayed
+
+    def one(seed, src):
+        f, lab, _ = case_features(seed, src)
+        return f.vector(), bool(lab)
+
+    out = Parallel(n_jobs=n_jobs)(delayed(one)(s, src) for src in SOURCES for s in seeds)
+    return np.array([o[0] for o in out]), np.array([o[1] for o in out])
+
+
+L2 = 1.0
+"""Ridge weight of the quadratic logistic model (chosen on the development seeds)."""
+
+
+def quadratic_expand(X: np.ndarray, mu0, sd0) -> np.ndarray:
+    """Standardised features and all their pairwise products (squares included)."""
+    Z = (np.atleast_2d(X) - np.asarray(mu0)) / np.asarray(sd0)
+    n = Z.shape[1]
+    return np.hstack([Z] + [(Z[:, i] * Z[:, j])[:, None] for i in range(n) for j in range(i, n)])
+
+
+def fit_quadratic(X: np.ndarray, y: np.ndarray, *, l2: float = L2) -> dict:
+    """Quadratic logistic model: standardise, expand (:func:`quadratic_expand`), ridge logistic."""
+    mu0 = X.mean(axis=0)
+    sd0 = X.std(axis=0) + 1e-9
+    m = fit_logistic(quadratic_expand(X, mu0, sd0), y, l2=l2, iters=100)
+    m["mu0"] = mu0.round(6).tolist()
+    m["sd0"] = sd0.round(6).tolist()
+    m["kind"] = "quadratic"
+    return m
+
+
+def write_model_module(model: dict, path) -> None:
+    """Write the model as the Python module ``_rattle_model.py`` (no data files needed)."""
+    import pprint
+    from pathlib import Path
+
+    text = (
+        '"""Trained rattle classifier (generated by ``python -m rattlediag.analysis._training``; do not edit)."""\n\n'
+        f"MODEL = {pprint.pformat(model, width=110, compact=True)}\n"
+    )
+    Path(path).write_text(text, encoding="utf-8")
+
+
 def main() -> None:  # pragma: no cover - offline tool
-    X, y = [], []
-    for s in TRAIN_SEEDS:
-        f, lab, _ = case_features(s)
-        X.append(f.vector())
-        y.append(float(lab))
-    print(fit_logistic(np.array(X), np.array(y)))
+    from pathlib import Path
+
+    X, y = dataset(TRAIN_SEEDS, n_jobs=2)
+    m = fit_quadratic(X, y.astype(float))
+    write_model_module(m, Path(__file__).with_name("_rattle_model.py"))
+    print("wrote _rattle_model.py")
 
 
 if __name__ == "__main__":  # pragma: no cover

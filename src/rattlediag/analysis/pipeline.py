@@ -119,8 +119,10 @@ class AnalysisResult:
                 "confidence": self.verdict.confidence,
                 "probability": self.verdict.probability,
                 "severity": self.verdict.severity,
-                "impacts_per_s": f.impacts_per_s if f else 0.0,
-                "impacts_per_cycle": f.impacts_per_cycle if f else 0.0,
+                # impacts attributed to rattle (0 when none is detected; the detector's raw
+                # count of impact-like events stays in features)
+                "impacts_per_s": f.impacts_per_s if f and self.verdict.detected else 0.0,
+                "impacts_per_cycle": f.impacts_per_cycle if f and self.verdict.detected else 0.0,
                 "regime": self.verdict.regime,
                 "features": f.to_dict() if f else None,
             },

@@ -8,9 +8,11 @@ cluster at fixed crank-angle phases once or twice per firing period, and make th
 band envelope impulsive and modulated at the firing order; half orders indicate
 cylinder imbalance, not rattle.  Engine noise alone (combustion noise, knock) is
 also locked to the firing and impulsive, so no single feature decides: a logistic
-model over the features does, trained on :func:`rattlediag.analysis.synth.random_case`
-seeds 0..199 (see ``_training.py``); seeds 10000..10199 served as the development set while
-the features were designed, and seeds 20000..20199 are the held-out test set.
+model over the standardised features and their pairwise products does, trained on seeds
+0..199 of two generators, :func:`rattlediag.analysis.synth.random_case` and
+:func:`rattlediag.analysis._training.render_case` (the project's simulator and sound
+chain); seeds 10000..10199 served as the development set while the features, the impact
+detector and the model form were designed, seeds 20000..20199 are the held-out test set.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-__all__ = ["RattleInputs", "RattleFeatures", "RattleVerdict", "detect_impacts", "rattle_features", "classify",
+__all__ = ["rattle_probability", "RattleInputs", "RattleFeatures", "RattleVerdict", "detect_impacts", "rattle_features", "classify",
            "severity_from_prominence", "FEATURE_NAMES"]
 
 
@@ -206,6 +208,26 @@ IMPACT_MAX_SPREAD_DB = 12.0
 low kHz only, knock around its cavity resonance only)."""
 
 
+IMPACT_ONSET_S = 2e-3
+"""Look-back time for the onset rise [s]."""
+IMPACT_MIN_ONSET_DB = 9.0
+"""An impact's envelope rises at least this much within IMPACT_ONSET_S before its peak [dB]; a
+combustion-noise burst builds up with the pressure rise over several ms (a Gaussian burst of
+1.7 ms standard deviation rises by about 3 dB in 2 ms)."""
+EXCESS_CAP_DB = 30.0
+"""Sub-band rises are capped here before their spread is taken (a near-silent background would
+make them arbitrary)."""
+
+
+def _onset_rise_db(env: np.ndarray, fs_env: float, events: np.ndarray) -> np.ndarray:
+    """Rise of the envelope from IMPACT_ONSET_S before each event to the event [dB]."""
+    if events.size == 0:
+        return np.zeros(0)
+    k = max(1, int(round(IMPACT_ONSET_S * fs_env)))
+    pre = env[np.maximum(events - k, 0)]
+    return 20.0 * np.log10(np.maximum(env[events], 1e-30) / np.maximum(pre, 1e-30))
+
+
 def _event_excess(events: np.ndarray, inp: "RattleInputs"):
     """Rise of each sub-band envelope at each event over its background [dB], and their spread."""
     if not inp.subband_env or events.size == 0:
@@ -218,7 +240,7 @@ def _event_excess(events: np.ndarray, inp: "RattleInputs"):
         floor = float(np.percentile(e, IMPACT_FLOOR_PERCENTILE))
         i = np.clip(np.round(events / inp.fs_env * inp.fs_subband).astype(int), 1, e.size - 3)
         at = np.maximum.reduce([e[i - 1], e[i], e[i + 1], e[i + 2]])
-        cols.append(20 * np.log10(np.maximum(at, 1e-30) / max(floor, 1e-30)))
+        cols.append(np.minimum(20 * np.log10(np.maximum(at, 1e-30) / max(floor, 1e-30)), EXCESS_CAP_DB))
     ex = np.stack(cols, axis=1)
     return ex.max(axis=1) - ex.min(axis=1), ex
 
@@ -271,12 +293,13 @@ def rattle_features(
     f_fire = fo * np.asarray(rpm_env) / 60.0
     events = detect_impacts(env, inp.fs_env, f_fire)
     spread, excess_ev = _event_excess(events, inp)
-    # an impact rings the whole band: every sub-band rises, none far more than the others
+    onset = _onset_rise_db(env, inp.fs_env, events)
+    # an impact rings the whole band (every sub-band rises, none far more than the others)
+    # and starts abruptly (contact ~0.1 ms): the envelope rises steeply just before its peak
+    keep = onset >= IMPACT_MIN_ONSET_DB
     if excess_ev is not None:
-        broad = (excess_ev.min(axis=1) >= IMPACT_MIN_SUBBAND_DB) & (spread <= IMPACT_MAX_SPREAD_DB)
-        pk = events[broad]
-    else:
-        pk = events
+        keep &= (excess_ev.min(axis=1) >= IMPACT_MIN_SUBBAND_DB) & (spread <= IMPACT_MAX_SPREAD_DB)
+    pk = events[keep]
     n_fire = max(float(fo * (theta_env[-1] - theta_env[0]) / (2 * math.pi)), 1e-9) if env.size > 1 else 1e-9
     m = float(np.mean(env)) if env.size else 0.0
     mod = float(np.abs(np.mean(env * np.exp(-1j * fo * theta_env))) / m) if m > 0 else 0.0
@@ -322,17 +345,25 @@ def rattle_features(
     )
 
 
-# logistic model: P(rattle) = 1 / (1 + exp(-(b0 + sum b_i (f_i - mu_i) / sd_i)))
-# trained by rattlediag.analysis._training on synth.random_case seeds 0..199
-_MODEL = {
-    "mu": [12.049673, 0.416492, 2.681197, -13.140665, 3.153484, -11.976426, -9.019404, 0.467337, 0.526459,
-           0.720849, 21.03944],
-    "sd": [6.850109, 0.359578, 0.620732, 2.286549, 0.481437, 4.821891, 1.471998, 0.173892, 0.546235, 0.32587,
-           8.197744],
-    "coef": [-3.344356, 5.847439, -2.746448, -8.093109, 0.633973, 0.043958, 7.971742, 0.281753, 4.106087,
-             -1.503088, 4.84512],
-    "intercept": 7.503638,
-}
+def _model() -> dict:
+    """The trained model (see ``_training.py``): a logistic regression on the standardised
+    features and their pairwise products, fitted on seeds 0..199 of both generators."""
+    from ._rattle_model import MODEL
+
+    return MODEL
+
+
+def rattle_probability(feat: "RattleFeatures", *, model: dict | None = None) -> float:
+    """Model probability of rattle 0..1 for one feature set."""
+    m = model or _model()
+    x = feat.vector()[None, :]
+    if m.get("kind") == "quadratic":
+        from ._training import quadratic_expand
+
+        x = quadratic_expand(x, m["mu0"], m["sd0"])
+    z = (x[0] - np.asarray(m["mu"])) / np.asarray(m["sd"])
+    logit = float(m["intercept"] + np.dot(np.asarray(m["coef"]), z))
+    return 1.0 / (1.0 + math.exp(-max(min(logit, 60.0), -60.0)))
 
 
 @dataclass(frozen=True)
@@ -381,12 +412,10 @@ def classify(feat: RattleFeatures, *, model: dict | None = None) -> RattleVerdic
     feat : RattleFeatures
         Features from :func:`rattle_features`.
     model : dict, optional
-        Logistic model (keys mu, sd, coef, intercept); default the trained one.
+        Logistic model (keys mu, sd, coef, intercept; with kind="quadratic" also mu0, sd0);
+        default the trained one.  Fewer than 3 impacts cap the probability at 0.05.
     """
-    m = model or _MODEL
-    z = (feat.vector() - np.asarray(m["mu"])) / np.asarray(m["sd"])
-    logit = float(m["intercept"] + np.dot(np.asarray(m["coef"]), z))
-    prob = 1.0 / (1.0 + math.exp(-max(min(logit, 60.0), -60.0)))
+    prob = rattle_probability(feat, model=model)
     if feat.n_impacts < 3:
         prob = min(prob, 0.05)
     det = prob >= 0.5

@@ -98,3 +98,23 @@ def test_predict_refuses_a_malformed_calibration_file(cli, tmp_path):
     bad.write_text("[engine]\nspeed_rpm = 800\n")
     r = cli("predict", "--calibration", bad, "--speed-rpm", "800")
     assert r.exit_code == 2 and "no [calibration] table" in r.stderr
+
+
+def test_background_is_subtracted_before_the_fit(cli, tmp_path):
+    # rattle levels L_r = k log10(P/P0) + K measured over a background B: L = 10 log10(10^(L_r/10) + 10^(B/10))
+    pr = np.array([1e-5, 1e-4, 1e-3, 1e-2, 2e-6])
+    k, K = 10.0, -4.0
+    lr = k * np.log10(pr / 1e-12) + K
+    bg = np.array([60.0, 62.0, 58.0, 61.0, 60.0])
+    lm = 10 * np.log10(10 ** (lr / 10) + 10 ** (bg / 10))  # the last point is < 3 dB above B
+    assert lm[-1] - bg[-1] < 3.0
+    csvf = tmp_path / "s.csv"
+    csvf.write_text("rattle_power_W,level_dBA,background_dBA\n"
+                    + "".join(f"{float(a)!r},{float(b)!r},{float(c)!r}\n" for a, b, c in zip(pr, lm, bg)))
+    r = cli("calibrate", csvf, "-o", tmp_path / "c.toml", "--json")
+    assert r.exit_code == 0, r.stderr
+    fit = r.json()
+    assert fit["background_corrected"] and fit["background_limited_rows"] == [5]
+    assert fit["n_points"] == 4 and fit["n_skipped"] == 1
+    assert fit["slope_dB_per_decade"] == pytest.approx(k, abs=1e-9)  # the energetic subtraction is exact
+    assert fit["offset_dB"] == pytest.approx(K, abs=1e-8)

@@ -43,6 +43,7 @@ __all__ = [
     "FitResult",
     "fit_calibration",
     "read_stand_csv",
+    "background_correction",
     "PRMap",
     "REGIMES",
     "load_pr_map",
@@ -531,7 +532,9 @@ def read_stand_csv(path: str | Path, *, pr_map: "PRMap | None" = None) -> dict:
     stand gearbox) or the groups ``C_M, C_s, restitution, mass_kg, amplitude_m, frequency_Hz``
     (gear mass on the line of action, driver amplitude and frequency), from which
     ``P_R = p_R(Gamma, eta, e) m2 X1^2 omega^3`` is looked up in the p_R map. Other columns
-    (e.g. ``speed_rpm``) are kept as labels.
+    (e.g. ``speed_rpm``) are kept as labels. An optional ``background_dBA`` column (the level
+    at the point with the rattle absent) is subtracted energetically
+    (:func:`background_correction`); points less than 3 dB above it are left out of fits.
 
     Parameters
     ----------
@@ -543,7 +546,9 @@ def read_stand_csv(path: str | Path, *, pr_map: "PRMap | None" = None) -> dict:
     Returns
     -------
     dict
-        ``rattle_power_W`` and ``level_dBA`` arrays, ``source`` ('column' or 'map'), ``rows``.
+        ``rattle_power_W`` and ``level_dBA`` (background-corrected when given; NaN where the
+        background limits) arrays, ``source`` ('column' or 'map'), ``rows``,
+        ``background_corrected``, ``background_limited_rows`` (1-based data rows).
 
     Raises
     ------
@@ -574,6 +579,8 @@ def read_stand_csv(path: str | Path, *, pr_map: "PRMap | None" = None) -> dict:
         )
     use_col = "rattle_power_W" in header
     cols = ["level_dBA"] + (["rattle_power_W"] if use_col else list(_STAND_GROUP_COLS))
+    if "background_dBA" in header:
+        cols.append("background_dBA")
     idx = {c: header.index(c) for c in cols}
     data: dict[str, list] = {c: [] for c in cols}
     labels = []
@@ -617,7 +624,46 @@ def read_stand_csv(path: str | Path, *, pr_map: "PRMap | None" = None) -> dict:
             w = 2 * math.pi * f
             pr[j] = val * m2 * x1**2 * w**3
         src = "map"
-    return {"rattle_power_W": pr, "level_dBA": lv, "source": src, "rows": labels}
+    out = {"rattle_power_W": pr, "level_dBA": lv, "source": src, "rows": labels,
+           "background_corrected": False, "background_limited_rows": []}
+    if "background_dBA" in data:
+        corr, limited = background_correction(lv, np.array(data["background_dBA"]))
+        out.update(level_dBA=corr, level_measured_dBA=lv, background_corrected=True,
+                   background_limited_rows=[int(i) + 1 for i in np.flatnonzero(limited)])
+    return out
+
+
+def background_correction(level_dBA, background_dBA, *, min_excess_dB: float = 3.0):
+    """Remove background noise from measured levels (energetic subtraction, ISO 3744 K1).
+
+    ``L_corr = L + 10 log10(1 - 10^(-Delta L / 10))`` with ``Delta L = L - L_background``. Points
+    whose level exceeds the background by less than ``min_excess_dB`` cannot be corrected
+    reliably (ISO 3744: at least 3 dB, better 6 dB) and come back as NaN.
+
+    Parameters
+    ----------
+    level_dBA : array_like
+        Measured levels [dB].
+    background_dBA : array_like
+        Background levels at the same points, rattle absent [dB].
+    min_excess_dB : float
+        Smallest usable excess of the level over the background [dB].
+
+    Returns
+    -------
+    corrected : ndarray
+        Background-corrected levels [dB]; NaN where the excess is too small.
+    limited : ndarray of bool
+        Points left uncorrected (NaN) because of the background.
+    """
+    lv = np.asarray(level_dBA, dtype=float)
+    bg = np.asarray(background_dBA, dtype=float)
+    d = lv - bg
+    limited = d < min_excess_dB
+    with np.errstate(invalid="ignore", divide="ignore"):
+        corr = lv + 10.0 * np.log10(1.0 - 10.0 ** (-d / 10.0))
+    corr[limited] = np.nan
+    return corr, limited
 
 
 # --------------------------------------------------------------------------- p_R map

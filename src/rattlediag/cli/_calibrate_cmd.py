@@ -16,7 +16,7 @@ def _toml_text(fit, stand: Path, data: dict) -> str:
     lines = [
         f"# rattlediag calibration fitted by 'rattlediag calibrate' to {stand.name}",
         "# level_dBA = slope_dB_per_decade * log10(rattle_power_W / reference_power_W) + offset_dB",
-        f"# {fit.n_points} points used ({fit.n_skipped} without rattle power left out); "
+        f"# {fit.n_points} points used ({fit.n_skipped} without rattle power or usable level left out); "
         f"RMS residual {fit.rms_residual_dB:.3f} dB, max |residual| {fit.max_abs_residual_dB:.3f} dB",
     ]
     if fit.slope_stderr is not None:
@@ -41,7 +41,7 @@ def _toml_text(fit, stand: Path, data: dict) -> str:
 def calibrate_cmd(
     stand_csv: Path = typer.Argument(..., metavar="STAND.csv", help=(
         "Stand measurements: level_dBA and either rattle_power_W or C_M,C_s,restitution,mass_kg,amplitude_m,"
-        "frequency_Hz per operating point.")),
+        "frequency_Hz per operating point; optional background_dBA (subtracted, ISO 3744).")),
     output: Path = typer.Option(..., "-o", "--output", help="Calibration file to write (TOML, [calibration] table)."),
     fixed_slope: Optional[float] = typer.Option(
         None, "--fixed-slope", help="Keep k at this value [dB/decade] (e.g. 10) and fit K only."
@@ -83,7 +83,8 @@ def calibrate_cmd(
     atomic_write_text(output, _toml_text(fit, stand_csv, data))
     if as_json:
         emit_json({"output": str(output), "stand_data": str(stand_csv), "rattle_power_source": data["source"],
-                   **fit.to_dict()})
+                   "background_corrected": data["background_corrected"],
+                   "background_limited_rows": data["background_limited_rows"], **fit.to_dict()})
         return
     typer.echo(f"fitted to {fit.n_points} points of {stand_csv} (rattle power from {data['source']}); wrote {output}")
     se = lambda s: "" if s is None else f" +- {s:.2g}"  # noqa: E731
@@ -91,11 +92,15 @@ def calibrate_cmd(
                + (" (fixed)" if not fit.fit_slope else ""))
     typer.echo(f"  K = {fit.offset_dB:.4g}{se(fit.offset_stderr)} dB   (P0 = {fit.reference_power_W:g} W)")
     typer.echo(f"  residuals: RMS {fit.rms_residual_dB:.3f} dB, max |.| {fit.max_abs_residual_dB:.3f} dB")
-    used = [i for i, p in enumerate(data["rattle_power_W"]) if p > 0]
+    used = [i for i, (p, lv) in enumerate(zip(data["rattle_power_W"], data["level_dBA"])) if p > 0 and math.isfinite(lv)]
     typer.echo("  point  P_R [W]    measured  fitted  residual [dB]")
     for j, i in enumerate(used):
         lv = data["level_dBA"][i]
         r = fit.residuals_dB[j]
         typer.echo(f"  {i + 1:5d}  {data['rattle_power_W'][i]:.3e}  {lv:8.2f}  {lv - r:6.2f}  {r:+8.2f}")
+    if data["background_corrected"]:
+        typer.echo("  levels corrected for the background_dBA column (energetic subtraction, ISO 3744 K1)")
+    if data["background_limited_rows"]:
+        typer.echo(f"  rows {data['background_limited_rows']} left out: less than 3 dB above the background")
     if fit.n_skipped:
-        typer.echo(f"  {fit.n_skipped} point(s) without rattle power left out")
+        typer.echo(f"  {fit.n_skipped} point(s) without rattle power or usable level left out")

@@ -1,0 +1,55 @@
+"""render -> analyze round trips through the CLI: the simulator's rattle is found, none in engine noise alone."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+NO_RATTLE = """
+[[loose_gears]]
+name = "3rd"
+drag_torque_Nm = 5.0
+"""  # drag far above the inertia force: Gamma < 1, the gear never leaves the drive flank
+
+
+@pytest.fixture(scope="module")
+def rendered(tmp_path_factory):
+    from rattlediag.cli import main
+
+    d = tmp_path_factory.mktemp("rt")
+    (d / "norattle.toml").write_text(NO_RATTLE)
+    files = {}
+    for name, extra in (("rattle", []), ("quiet", [str(d / "norattle.toml")]),
+                        ("rattle900", ["--speed-rpm", "900", "--seed", "4"])):
+        out = d / f"{name}.wav"
+        code = main(["render", *extra, "-o", str(out), "--duration", "4", "--sample-rate", "16000"])
+        assert code == 0
+        files[name] = (out, json.loads(out.with_suffix(".json").read_text()))
+    return files
+
+
+@pytest.mark.parametrize("name", ["rattle", "rattle900"])
+def test_rendered_rattle_is_found(cli, rendered, name):
+    wav, side = rendered[name]
+    assert side["impacts"] > 0
+    r = cli("analyze", wav, "--json")
+    assert r.exit_code == 0, r.stderr
+    doc = r.json()
+    assert doc["rattle"]["detected"] is True
+    assert doc["rattle"]["severity"] >= 1
+    assert doc["rpm"]["median"] == pytest.approx(side["speed_rpm"], rel=0.01)  # tacholess, 1 %
+    # the detector counts impacts that stand out; the simulator also lists chatter micro-impacts
+    assert 0 < doc["rattle"]["impacts_per_s"] <= side["impacts_per_s"]
+    assert doc["level_dBA"] == pytest.approx(side["rendered_level_dBA"], abs=0.2)  # same Leq(A), 0.2 dB
+
+
+def test_engine_noise_alone_is_not_rattle(cli, rendered):
+    wav, side = rendered["quiet"]
+    assert side["impacts"] == 0
+    r = cli("analyze", wav, "--json")
+    assert r.exit_code == 0, r.stderr
+    doc = r.json()
+    assert doc["rattle"]["detected"] is False and doc["rattle"]["severity"] == 0
+    assert doc["rpm"]["median"] == pytest.approx(side["speed_rpm"], rel=0.01)
+    assert doc["orders"][0]["order"] == 2.0  # 4-cylinder four-stroke: firing order dominates

@@ -529,6 +529,7 @@ def integrate(
     fsal = False
     status = ST_DONE
     thetas = np.array([0.25, 0.5, 0.75, 1.0])
+    g0_valid = False
     err_old = 1e-4
     while t < t_end:
         if nsteps >= max_steps:
@@ -589,11 +590,13 @@ def integrate(
         fac = min(5.0, max(0.2, 0.9 * err_c ** -0.17 * err_old ** 0.04))
         err_old = max(err_c, 1e-4)
         # ---- event detection on the dense output
-        event_values(t, y[:nq], modes, bnext, p, gp, pit, g0)
+        if not g0_valid:
+            event_values(t, y[:nq], modes, bnext, p, gp, pit, g0)
+            g0_valid = True
         th_a = 0.0
         found = -1
         th_hit = 1.0
-        for k in range(4):
+        for k in range(thetas.size):
             th = thetas[k]
             if th == 1.0:
                 for i in range(nq):
@@ -709,6 +712,7 @@ def integrate(
                 ne = _apply_event(j, t, y, modes, bnext, p, gp, pit, aux, acc,
                                   E_t, E_kind, E_gear, E_v, E_crank, E_imp, E_dis, ne)
             fsal = False
+            g0_valid = False
             # entering a contact: start with a step resolving the contact oscillation
             if found >= 2 and (found - 2) % 3 != 2:
                 g = (found - 2) // 3
@@ -717,6 +721,8 @@ def integrate(
         else:
             for i in range(n):
                 K[0, i] = K[6, i]
+            for i in range(nev):
+                g0[i] = g1[i]  # the event functions at the end of this step start the next
             fsal = True
             h = h * fac
     return status, t, h, k_next, ne, nsteps, nrej

@@ -296,3 +296,21 @@ def test_two_speed_sources_are_refused():
         from rattlediag.analysis.pipeline import SpeedSource
 
         SpeedSource(rpm=800.0, rpm_csv="x.csv").kind()
+
+
+def test_chunked_crank_angle_and_vk_amplitude_match_the_direct_forms():
+    from rattlediag.analysis.orders import vold_kalman_amplitude
+    from rattlediag.analysis.rpm import RpmTrack, crank_angle_uniform
+
+    fs = 2000.0
+    tr = RpmTrack(np.array([0.0, 10.0]), np.array([700.0, 1400.0]), np.ones(2), "csv")
+    n = int(10 * fs)
+    th, rp = crank_angle_uniform(tr, n, fs, chunk=777)
+    np.testing.assert_allclose(th, crank_angle(tr, np.arange(n) / fs), rtol=0, atol=1e-9)  # rad
+    # exact integral of a linear ramp: 2 pi/60 (700 t + 35 t^2)
+    t_end = (n - 1) / fs
+    assert th[-1] == pytest.approx(2 * np.pi / 60 * (700 * t_end + 35 * t_end**2), rel=1e-9)
+    x = 0.3 * np.cos(2 * th)
+    vk = vold_kalman(x, fs, th, 2.0, bandwidth_orders=0.3, rpm=rp, segment_s=3.0)
+    amp = vold_kalman_amplitude(x, fs, th, 2.0, step=8, bandwidth_orders=0.3, rpm=rp, segment_s=3.0)
+    np.testing.assert_allclose(amp, vk.amplitude[::8], rtol=1e-5)  # float32 storage

@@ -16,8 +16,8 @@ def viterbi_path(score, max_step, penalty):
     moves beyond ``max_step`` states are not allowed.  Returns the state index per frame.
     """
     n, m = score.shape
-    acc = score[0].copy()
-    back = np.zeros((n, m), dtype=np.int32)
+    acc = score[0].astype(np.float64)
+    back = np.zeros((n, m), dtype=np.int16)  # m <= 32767 states
     new = np.empty(m)
     for t in range(1, n):
         for j in range(m):
@@ -31,7 +31,7 @@ def viterbi_path(score, max_step, penalty):
                 if v > best:
                     best = v
                     arg = i
-            new[j] = best + score[t, j]
+            new[j] = best + np.float64(score[t, j])
             back[t, j] = arg
         acc[:] = new
     path = np.empty(n, dtype=np.int64)

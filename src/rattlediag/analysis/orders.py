@@ -20,6 +20,7 @@ __all__ = [
     "vold_kalman",
     "VoldKalmanResult",
     "order_levels_vs_rpm",
+    "vold_kalman_amplitude",
     "strongest_orders",
 ]
 
@@ -142,7 +143,6 @@ def order_spectrum(
     maps = np.zeros((starts.size, orders.size))
     mrpm = np.zeros(starts.size)
     mt = np.zeros(starts.size)
-    tt = np.arange(theta.size) / fs
     for i, th0 in enumerate(starts):
         g = th0 + np.arange(nseg) * dth
         i0 = max(int(np.searchsorted(theta, g[0])) - 2, 0)
@@ -153,7 +153,7 @@ def order_spectrum(
         spec[orders * r / 60.0 > 0.5 * fs] = 0.0
         maps[i] = spec
         mrpm[i] = r
-        mt[i] = float(np.mean(tt[i0:i1]))
+        mt[i] = 0.5 * (i0 + i1 - 1) / fs
     amp = np.sqrt(np.mean(maps**2, axis=0))
     return OrderSpectrum(orders=orders, amplitude=amp, map_rpm=mrpm, map_amplitude=maps, map_times_s=mt)
 
@@ -295,6 +295,16 @@ def vold_kalman(
     H. Vold, J. Leuridan, "High resolution order tracking at extreme slew rates, using Kalman
     tracking filters", SAE 931288, 1993.
     """
+    bw_of, seg, pad = _vk_setup(x, fs, bandwidth_hz, bandwidth_orders, rpm, segment_s)
+    n = x.size
+    env = np.empty(n, dtype=complex)
+    for a, b, part in _vk_segments(x, fs, theta, order, bw_of, seg, pad):
+        env[a:b] = part
+    bw = bw_of(0, n)
+    return VoldKalmanResult(order=float(order), envelope=env, bandwidth_hz=bw if bw.size > 1 else float(bw[0]))
+
+
+def _vk_setup(x, fs, bandwidth_hz, bandwidth_orders, rpm, segment_s):
     if (bandwidth_hz is None) == (bandwidth_orders is None):
         raise ParameterError("give exactly one of bandwidth_hz or bandwidth_orders")
     if bandwidth_orders is not None:
@@ -302,25 +312,64 @@ def vold_kalman(
             raise ParameterError("bandwidth_orders needs the rpm per sample")
         if not bandwidth_orders > 0:
             raise ParameterError(f"bandwidth_orders={bandwidth_orders} must be > 0")
-        bw = bandwidth_orders * np.asarray(rpm, dtype=float) / 60.0
+
+        def bw_of(a, b):
+            return bandwidth_orders * np.asarray(rpm[a:b], dtype=float) / 60.0
+
+        bw_min = bandwidth_orders * float(np.min(rpm)) / 60.0
     else:
         if not bandwidth_hz > 0:
             raise ParameterError(f"bandwidth_hz={bandwidth_hz} must be > 0 [Hz]")
-        bw = np.full(x.size, float(bandwidth_hz))
-    wgt = _vk_weight(bw, fs)
-    rhs = np.asarray(x, dtype=float) * np.exp(-1j * order * np.asarray(theta, dtype=float))
+
+        def bw_of(a, b):
+            return np.full(b - a, float(bandwidth_hz))
+
+        bw_min = float(bandwidth_hz)
+    seg = max(int(segment_s * fs), 16)
+    # overlap of about 20 time constants of the envelope filter, so segment edges do not show
+    pad = int(min(seg // 2, 20.0 * fs / max(bw_min, 1e-3)))
+    return bw_of, seg, pad
+
+
+def _vk_segments(x, fs, theta, order, bw_of, seg, pad):
+    """Yield ``(a, b, envelope[a:b])`` solved on overlapping segments (memory O(segment))."""
     n = x.size
-    seg = int(segment_s * fs)
-    if n <= seg:
-        env = _vk_solve(rhs, wgt)
-    else:
-        pad = int(min(seg // 4, 20.0 * fs / max(float(np.min(bw)), 1e-3)))
-        env = np.empty(n, dtype=complex)
-        for a in range(0, n, seg):
-            lo, hi = max(0, a - pad), min(n, a + seg + pad)
-            part = _vk_solve(rhs[lo:hi], wgt[lo:hi])
-            env[a : min(n, a + seg)] = part[a - lo : a - lo + min(seg, n - a)]
-    return VoldKalmanResult(order=float(order), envelope=env, bandwidth_hz=bw if bw.size > 1 else float(bw[0]))
+    for a in range(0, n, seg):
+        lo, hi = max(0, a - pad), min(n, a + seg + pad)
+        rhs = np.asarray(x[lo:hi], dtype=float) * np.exp(-1j * order * np.asarray(theta[lo:hi], dtype=float))
+        part = _vk_solve(rhs, _vk_weight(bw_of(lo, hi), fs))
+        b = min(n, a + seg)
+        yield a, b, part[a - lo : b - lo]
+
+
+def vold_kalman_amplitude(
+    x: np.ndarray,
+    fs: float,
+    theta: np.ndarray,
+    order: float,
+    *,
+    step: int = 8,
+    bandwidth_hz: float | None = None,
+    bandwidth_orders: float | None = None,
+    rpm: np.ndarray | None = None,
+    segment_s: float = 120.0,
+) -> np.ndarray:
+    """Amplitude of one order (peak, [unit]) at every ``step``-th sample, for long signals.
+
+    Same filter as :func:`vold_kalman`, solved segment by segment without keeping the
+    complex envelope of the whole signal.
+
+    Returns
+    -------
+    ndarray of float32, shape (ceil(n / step),)
+    """
+    bw_of, seg, pad = _vk_setup(x, fs, bandwidth_hz, bandwidth_orders, rpm, segment_s)
+    seg = max(step, seg // step * step)
+    out = np.empty((x.size + step - 1) // step, dtype=np.float32)
+    for a, _b, part in _vk_segments(x, fs, theta, order, bw_of, seg, pad):
+        amp = 2.0 * np.abs(part[::step])
+        out[a // step : a // step + amp.size] = amp
+    return out
 
 
 def order_levels_vs_rpm(amplitude: np.ndarray, rpm: np.ndarray, *, bin_rpm: float = 50.0) -> tuple[np.ndarray, np.ndarray]:

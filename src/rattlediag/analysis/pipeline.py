@@ -21,7 +21,7 @@ from ..units import P_REF
 from . import rpm as rpm_mod
 from ._blocks import Decimator, Moments, StreamFilter, decimation_factor
 from .io import SignalSource, channel_index
-from .orders import OrderSpectrum, order_spectrum, strongest_orders, vold_kalman
+from .orders import OrderSpectrum, order_levels_vs_rpm, order_spectrum, strongest_orders, vold_kalman_amplitude
 from .rattle import RattleFeatures, RattleInputs, RattleVerdict, classify, rattle_features
 from .rpm import RpmTrack
 from .spectra import Spectrogram, a_weighting_db
@@ -351,7 +351,7 @@ def analyze_source(
     with np.errstate(divide="ignore"):
         level = float(10 * np.log10(ms_z / P_REF**2)) if ms_z > 0 else float("-inf")
         level_a = float(10 * np.log10(ms_sum["A"] / n_done / P_REF**2)) if ms_sum["A"] > 0 else float("-inf")
-    x_low = np.concatenate(low_parts).astype(float)
+    x_low = np.concatenate(low_parts)  # float32: a one-hour file at 4 kHz is 58 MB
     del low_parts
     env = np.concatenate(env_parts)
     del env_parts
@@ -384,17 +384,14 @@ def analyze_source(
     strongest: list = []
     vk_tracks: dict = {}
     if track is not None and not silent:
-        t_low = np.arange(x_low.size) / fs_low
-        th = rpm_mod.crank_angle(track, t_low)
-        r_low = track.at(t_low)
+        th, r_low = rpm_mod.crank_angle_uniform(track, x_low.size, fs_low)
         if th[-1] > 2 * math.pi * 2:
             ospec = order_spectrum(x_low, fs_low, th, r_low, max_order=max(24.0, 4 * fo))
             strongest = strongest_orders(ospec, max_order=max(16.0, 4 * fo))
             for o in orders_vk or (fo, 2 * fo):
-                vk = vold_kalman(x_low, fs_low, th, o, bandwidth_orders=vk_bandwidth_orders, rpm=r_low)
-                from .orders import order_levels_vs_rpm
-
-                vk_tracks[float(o)] = order_levels_vs_rpm(vk.amplitude[::8], r_low[::8])
+                amp = vold_kalman_amplitude(x_low, fs_low, th, o, step=8, bandwidth_orders=vk_bandwidth_orders,
+                                            rpm=r_low)
+                vk_tracks[float(o)] = order_levels_vs_rpm(amp, r_low[::8][: amp.size])
         m = min(env.size, th.size)
         inp = RattleInputs(env=env[:m], fs_env=fs_low, band_kurtosis=bmom.kurtosis, band_crest=bmom.crest_factor,
                            band_ms=ms_sum["band"] / n_done, low_ms=ms_sum["low"] / n_done,

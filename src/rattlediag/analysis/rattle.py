@@ -290,7 +290,7 @@ def rattle_features(
     fo = cylinders / (strokes / 2.0)
     env = np.asarray(inp.env, dtype=float)
     dur = env.size / inp.fs_env
-    f_fire = fo * np.asarray(rpm_env) / 60.0
+    f_fire = fo * float(np.median(rpm_env)) / 60.0 if np.size(rpm_env) else 1.0
     events = detect_impacts(env, inp.fs_env, f_fire)
     spread, excess_ev = _event_excess(events, inp)
     onset = _onset_rise_db(env, inp.fs_env, events)
@@ -302,7 +302,10 @@ def rattle_features(
     pk = events[keep]
     n_fire = max(float(fo * (theta_env[-1] - theta_env[0]) / (2 * math.pi)), 1e-9) if env.size > 1 else 1e-9
     m = float(np.mean(env)) if env.size else 0.0
-    mod = float(np.abs(np.mean(env * np.exp(-1j * fo * theta_env))) / m) if m > 0 else 0.0
+    acc = 0j
+    for a in range(0, env.size, 1 << 20):  # chunks: no complex copy of a long envelope
+        acc += complex(np.sum(env[a : a + (1 << 20)] * np.exp(-1j * fo * theta_env[a : a + (1 << 20)])))
+    mod = float(abs(acc / env.size) / m) if m > 0 else 0.0
     phases = np.mod(fo * theta_env[pk], 2 * math.pi)
     lock = float(np.abs(np.mean(np.exp(1j * phases)))) if pk.size else 0.0
     hist, edges = np.histogram(np.degrees(phases), bins=n_bins, range=(0.0, 360.0))

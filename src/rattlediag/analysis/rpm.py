@@ -29,6 +29,7 @@ __all__ = [
     "rpm_constant",
     "rpm_from_csv",
     "crank_angle",
+    "crank_angle_uniform",
 ]
 
 
@@ -91,6 +92,35 @@ def crank_angle(track: RpmTrack, t_s: np.ndarray) -> np.ndarray:
     th[0] = 0.0
     np.cumsum(0.5 * (w[1:] + w[:-1]) * np.diff(t_s), out=th[1:])
     return th
+
+
+def crank_angle_uniform(track: RpmTrack, n: int, fs: float, *, chunk: int = 1 << 20) -> tuple[np.ndarray, np.ndarray]:
+    """Crank angle [rad] and speed [rpm] at the samples ``k / fs`` (k = 0..n-1), computed in chunks.
+
+    Returns
+    -------
+    theta : ndarray of float64, shape (n,)
+        ``2 pi / 60 * integral of rpm dt`` (trapezoidal), 0 at t = 0.
+    rpm : ndarray of float32, shape (n,)
+    """
+    th = np.empty(n)
+    rp = np.empty(n, dtype=np.float32)
+    carry = 0.0
+    prev_w = None
+    dt = 1.0 / fs
+    for a in range(0, n, chunk):
+        t = np.arange(a, min(n, a + chunk)) * dt
+        r = track.at(t)
+        rp[a : a + t.size] = r
+        w = r * (2.0 * math.pi / 60.0)
+        inc = np.empty_like(w)
+        inc[0] = 0.0 if prev_w is None else 0.5 * (prev_w + w[0]) * dt
+        inc[1:] = 0.5 * (w[1:] + w[:-1]) * dt
+        c = np.cumsum(inc) + carry
+        th[a : a + t.size] = c
+        carry = float(c[-1])
+        prev_w = float(w[-1])
+    return th, rp
 
 
 # --------------------------------------------------------------------------- #
@@ -289,7 +319,7 @@ def _comb_matrix(freqs: np.ndarray, cand_rpm: np.ndarray, fo: float, n_teeth: in
 def _viterbi(score: np.ndarray, max_step: int, penalty: float) -> np.ndarray:
     from ._kernels import viterbi_path
 
-    return viterbi_path(np.ascontiguousarray(score, dtype=np.float64), int(max_step), float(penalty))
+    return viterbi_path(np.ascontiguousarray(score, dtype=np.float32), int(max_step), float(penalty))
 
 
 def estimate_rpm(
@@ -305,7 +335,7 @@ def estimate_rpm(
     n_teeth: int = 8,
     max_rate_per_s: float = 0.6,
     grid_step: float = 0.003,
-    max_frames: int = 40000,
+    max_frames: int = 20000,
     floor_offset_db: float = 24.0,
     smooth_frames: int = 5,
 ) -> RpmTrack:
@@ -354,7 +384,9 @@ def estimate_rpm(
     fo = firing_order(cylinders, strokes)
     if not (0 < min_rpm < max_rpm):
         raise ParameterError(f"min_rpm={min_rpm} must be > 0 and below max_rpm={max_rpm}")
-    x = np.asarray(x, dtype=float)
+    x = np.asarray(x)
+    if x.dtype.kind != "f":
+        x = x.astype(float)
     dur = x.size / fs
     f_low = fo * min_rpm / 60.0
     if window_s is None:
@@ -383,7 +415,7 @@ def estimate_rpm(
     # about one firing-frequency width at min_rpm, smoothed over the same width; it sits in the
     # dips between order lines, so strong lines keep their height above it
     floor_bins = max(5, int(round(max(f_low, 10.0) / (freqs[1] - freqs[0]))) | 1)
-    score = np.empty((fr.shape[0], cand.size))
+    score = np.empty((fr.shape[0], cand.size), dtype=np.float32)
     chunk = 128
     for i in range(0, fr.shape[0], chunk):
         seg = fr[i : i + chunk] * w
@@ -400,7 +432,7 @@ def estimate_rpm(
     path = _viterbi(score, 3 * step_per_frame, penalty)
     rows = np.arange(score.shape[0])
     j = np.clip(path, 1, cand.size - 2)
-    s0, s1, s2 = score[rows, j - 1], score[rows, j], score[rows, j + 1]
+    s0, s1, s2 = (score[rows, k].astype(float) for k in (j - 1, j, j + 1))
     den = s0 - 2 * s1 + s2
     delta = np.where(den < 0, 0.5 * (s0 - s2) / np.where(den < 0, den, -1.0), 0.0)
     delta = np.clip(delta, -0.5, 0.5)
@@ -409,6 +441,6 @@ def estimate_rpm(
         from scipy.ndimage import median_filter
 
         rpm = median_filter(rpm, size=smooth_frames, mode="nearest")
-    s_best = score[rows, path]
+    s_best = score[rows, path].astype(float)
     conf = 1.0 / (1.0 + np.exp(-(s_best - 0.4) / 0.15))
     return RpmTrack(times, rpm, conf, "estimated")

@@ -612,3 +612,29 @@ def test_agrees_with_the_impact_model_module(gamma, eta, e):
     cyc = np.floor(FIRING_HZ_800 * ev.t_s).astype(int)
     got = np.sort(ev.speed_m_s[strong & (cyc == cyc.max() - 1)] / v0)
     np.testing.assert_allclose(got, want, rtol=2e-3)  # penalty contact at 3e10 N/m vs rigid impacts
+
+
+def test_quadratic_drag_free_flight_matches_closed_form():
+    """Free flight under a purely quadratic drag T_d = c_h2 w^2 (absolute speed w):
+    I4 w' = -c_h2 w^2 gives w(t) = w0 / (1 + c_h2 w0 t / I4); the gap closes again when
+    (I4/c_h2) ln(1 + c_h2 w0 t / I4) = Omega_4 t (solved here with brentq)."""
+    from scipy.optimize import brentq
+
+    cfg = config.replace(config.default(), "driveline.impact_speed_min_m_s", 0.0)
+    om4 = D.rpm_to_rad_s(800.0) * 20 / 40
+    c2 = 0.05 / om4**2  # 0.05 N m at the running speed
+    cfg = _gear(cfg, drag_torque_Nm=0.0, drag_coefficient_Nm_s_per_rad=0.0, drag_quadratic_Nm_s2_per_rad2=c2,
+                mesh_stiffness_ratio=1.0, backlash_m=5e-4)
+    g = cfg.loose_gears[0]
+    r4 = from_config(g).base_radius_loose_m
+    i4 = g.inertia_kg_m2
+    v = 0.01  # separation speed [m/s]
+    w0 = om4 + v / r4
+    t_star = brentq(lambda t: i4 / c2 * math.log1p(c2 * w0 * t / i4) - om4 * t, 1e-6, 1.0, xtol=1e-15)
+    res = D.simulate(cfg, duration_s=t_star + 2e-3, transient_s=0.0, sample_rate_Hz=1000.0,
+                     prescribed_input={"amplitude_m": 1e-15, "frequency_Hz": 10.0, "separation_speed_m_s": v})
+    ev = res.events[0]
+    assert ev.flank[0] == 1
+    assert ev.t_s[0] == pytest.approx(t_star, abs=1e-9)  # s
+    w_star = w0 / (1 + c2 * w0 * t_star / i4)
+    assert ev.speed_m_s[0] == pytest.approx(r4 * (om4 - w_star), rel=1e-6)

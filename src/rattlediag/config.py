@@ -338,6 +338,9 @@ class LooseGearConfig(_Section):
     drag_coefficient_Nm_s_per_rad: float = param(
         1.0e-5, doc="speed-proportional drag c_h (on the vibration velocity) [N m s/rad]", ge=0
     )
+    drag_quadratic_Nm_s2_per_rad2: float = param(
+        0.0, doc="quadratic drag c_h2 (oil churning), T_d = T_d0 + c_h w + c_h2 w^2 [N m s^2/rad^2]", ge=0
+    )
     restitution: float = param(0.5, doc="coefficient of restitution of the tooth impacts", ge=0, le=1)
     mesh_stiffness_N_per_m: float = param(3.0e8, doc="mean mesh stiffness k_g [N/m]", gt=0)
     mesh_stiffness_ratio: float = param(

@@ -87,7 +87,8 @@ G_Z4 = 12  # teeth of the loose gear
 G_NPITCH = 13  # 0 (no pitch deviations) or z4
 G_VARY = 14  # 1: time-varying mesh stiffness (mesh-switch events)
 G_HC = 15  # first step after entering contact [s] (a fraction of the contact period)
-N_G = 16
+G_CH2 = 16  # quadratic drag [N m s^2/rad^2]
+N_G = 17
 
 # event kinds recorded
 EV_DRIVE_IN = 1
@@ -283,7 +284,7 @@ def rhs(t, y, modes, p, gp, table, pit, dy, aux):
         else:
             wf = 0.0
             dmesh = 0.0
-        td4 = gp[g, G_TD] * smooth_sign(w4abs, p[P_VDRAG]) + gp[g, G_CH] * w4abs
+        td4 = gp[g, G_TD] * smooth_sign(w4abs, p[P_VDRAG]) + (gp[g, G_CH] + gp[g, G_CH2] * abs(w4abs)) * w4abs
         dy[3 + g] = w4
         dy[nq + 3 + g] = ((r4 + dxer) * wf - td4) / gp[g, G_I4]
         mesh_t3 += r3 * wf

@@ -13,9 +13,9 @@ nominal rotation; ``Omega`` engine speed, ``Omega_4 = Omega r3/r4`` per loose ge
 with ``F`` the dead-zone law (x > 0 drive flank, -b <= x <= 0 separated, x < -b back
 flank), ``k_g`` the rectangular mesh-stiffness wave from the contact ratio
 (:mod:`~rattlediag.models.mesh`), ``T_c`` the dual-stage clutch
-(:mod:`~rattlediag.models.clutch`), drags ``T_d = T_d0 tanh(w/1 rad/s) + c_h w`` on
-the absolute speed ``w`` (speed-dependent, and through ``c_h`` dependent on the
-vibration velocity).
+(:mod:`~rattlediag.models.clutch`), drags ``T_d = T_d0 tanh(w/1 rad/s) + c_h w
+(+ c_h2 w |w|)`` on the absolute speed ``w`` (speed-dependent, and through ``c_h``
+and ``c_h2`` dependent on the vibration velocity).
 
 Governed idle
     The engine's mean torque is replaced by the mean load: the drag torques at the
@@ -279,11 +279,12 @@ def build_system(
         else:
             m_e = _mesh.reduced_mass(r3, d.input_gear_inertia_kg_m2, r4, g.inertia_kg_m2)
         cg = _mesh.contact_damping(g.restitution, g.mesh_stiffness_N_per_m, m_e)
-        td4 = g.drag_torque_Nm + g.drag_coefficient_Nm_s_per_rad * om4
+        td4 = g.drag_torque_Nm + g.drag_coefficient_Nm_s_per_rad * om4 + g.drag_quadratic_Nm_s2_per_rad2 * om4**2
         row = gp[gi]
         row[K.G_R3], row[K.G_R4], row[K.G_I4], row[K.G_B] = r3, r4, g.inertia_kg_m2, g.backlash_m
         row[K.G_KLO], row[K.G_KHI], row[K.G_CG] = k_lo, k_hi, cg
         row[K.G_TD], row[K.G_CH] = g.drag_torque_Nm, g.drag_coefficient_Nm_s_per_rad
+        row[K.G_CH2] = g.drag_quadratic_Nm_s2_per_rad2
         row[K.G_Z3], row[K.G_FHI], row[K.G_OMEGA4], row[K.G_Z4] = g.teeth_driver, f_hi, om4, g.teeth_loose
         row[K.G_HC] = 0.05 * 2.0 * math.pi * math.sqrt(m_e / k_hi)
         vary = g.mesh_stiffness_ratio > 1.0 and 0.0 < f_hi
@@ -413,7 +414,9 @@ class DrivelineResult:
         ``gamma``, ``eta``, ``C_M``, ``C_s`` (and ``X1_m``, ``omega_rad_s``) of the selected gear.
     energy : dict
         Over the recorded window [J]: ``engine_work_J`` (net engine torque and governor),
-        ``dissipated_J``, ``mesh_switch_work_J``, ``stored_change_J``, ``balance_error_J``.
+        ``dissipated_J``, ``mesh_switch_work_J``, ``stored_change_J``, ``balance_error_J``
+        (with a prescribed input-gear motion the work of that motion is not counted, so the
+        balance does not close).
     """
 
     speed_rpm: float
@@ -609,7 +612,8 @@ def _initial_state(sysm: DrivelineSystem):
     ph3 = y[2]
     for g in range(G):
         r3, r4 = gp[g, K.G_R3], gp[g, K.G_R4]
-        td4 = gp[g, K.G_TD] * K.smooth_sign(gp[g, K.G_OMEGA4], p[K.P_VDRAG]) + gp[g, K.G_CH] * gp[g, K.G_OMEGA4]
+        om4 = gp[g, K.G_OMEGA4]
+        td4 = gp[g, K.G_TD] * K.smooth_sign(om4, p[K.P_VDRAG]) + (gp[g, K.G_CH] + gp[g, K.G_CH2] * om4) * om4
         w = td4 / r4
         # mesh level at t = 0
         pc = gp[g, K.G_Z3] * ph3 / (2.0 * math.pi)

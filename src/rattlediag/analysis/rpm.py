@@ -396,7 +396,7 @@ def estimate_rpm(
         n_win = x.size
     hop_s = max(hop_s, dur / max_frames)
     hop = max(1, int(round(hop_s * fs)))
-    n_fft = 1 << int(math.ceil(math.log2(max(4 * n_win, 2.0 * fs / max(f_low / 8, 0.25)))))
+    n_fft = 1 << int(math.ceil(math.log2(max(2 * n_win, 2.0 * fs / max(f_low / 8, 0.25)))))
     n_fft = min(n_fft, 1 << 17)
     f_cap = 0.8 * 0.5 * fs
     cand = min_rpm * (1 + grid_step) ** np.arange(int(math.log(max_rpm / min_rpm) / math.log1p(grid_step)) + 1)

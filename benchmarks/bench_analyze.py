@@ -1,0 +1,143 @@
+"""Benchmark of `rattlediag analyze`: speed on a 2-minute 16 kHz recording, memory for one hour at 48 kHz.
+
+Run:  .venv/bin/python benchmarks/bench_analyze.py            (both parts)
+      .venv/bin/python benchmarks/bench_analyze.py --no-hour  (speed only)
+
+Part 1 writes a 2-minute 16 kHz float WAV (idle with a slow speed drift, rattle, combustion
+noise), warms up the JIT on a short file, then times the whole analysis (display spectrogram,
+tacholess rpm, order spectrum and rpm-order map, Vold-Kalman order levels, rattle features
+and decision) from the file.  Baselines measured in the same run: reading the file alone,
+and the tacholess estimator run at the full 16 kHz rate instead of the decimated 4 kHz (what
+an implementation without the decimating first pass would do).
+
+Part 2 writes a one-hour 48 kHz PCM_16 WAV in blocks (345 MB on disk, in a temporary folder,
+deleted afterwards) and analyses it with tracemalloc on: the peak of traced allocations
+(numpy arrays included) and the process's maximum resident set size are printed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import resource
+import sys
+import tempfile
+import time
+import tracemalloc
+from pathlib import Path
+
+import numpy as np
+
+
+def _write_two_minutes(path: Path, fs: float = 16000.0, duration_s: float = 120.0) -> None:
+    from rattlediag.analysis.io import write_wav
+    from rattlediag.analysis.synth import engine_signal
+
+    s = engine_signal(fs=fs, duration_s=duration_s, rpm=(780.0, 860.0), rattle_Pa=0.3, combustion_Pa=0.05,
+                      seed=1)
+    write_wav(path, s.p, fs)
+
+
+def _analyze(path: Path):
+    from rattlediag.analysis.io import open_signal
+    from rattlediag.analysis.pipeline import analyze_source
+
+    return analyze_source(open_signal(path))
+
+
+def _best_of(fn, n: int = 3) -> float:
+    best = math.inf
+    for _ in range(n):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def speed(folder: Path) -> None:
+    from rattlediag.analysis._blocks import Decimator
+    from rattlediag.analysis.io import read_signal
+    from rattlediag.analysis.rpm import estimate_rpm
+
+    warm = folder / "warm.wav"
+    from rattlediag.analysis.io import write_wav
+    from rattlediag.analysis.synth import engine_signal
+
+    write_wav(warm, engine_signal(fs=16000.0, duration_s=3.0, rpm=800.0, rattle_Pa=0.3, seed=0).p, 16000.0)
+    _analyze(warm)  # JIT compile (or load the numba cache)
+
+    f = folder / "two_minutes.wav"
+    _write_two_minutes(f)
+    dur = 120.0
+    t_read = _best_of(lambda: read_signal(f))
+    t_all = _best_of(lambda: _analyze(f))
+    res = _analyze(f)
+    x, fs = read_signal(f)
+    xl = Decimator(fs, 4)(x)
+    t_rpm_low = _best_of(lambda: estimate_rpm(xl, fs / 4))
+    t_rpm_full = _best_of(lambda: estimate_rpm(x, fs), n=1)
+    print("== analysis of a 2-minute 16 kHz recording (best of 3) ==")
+    print(f"read file only               {t_read:8.3f} s")
+    print(f"whole analysis               {t_all:8.3f} s   {dur / t_all:7.1f} x real time  (target >= 50)")
+    print(f"  tacholess rpm at 4 kHz     {t_rpm_low:8.3f} s")
+    print(f"  tacholess rpm at 16 kHz    {t_rpm_full:8.3f} s   (baseline without decimation: "
+          f"{t_rpm_full / t_rpm_low:.1f} x slower)")
+    print(f"  analysis / file read       {t_all / t_read:8.1f}")
+    print(f"  result: rpm median {res.track.summary()['median']:.1f}, rattle {res.verdict.detected}, "
+          f"{len(res.orders)} order lines")
+
+
+def _write_hour(path: Path, fs: int = 48000, duration_s: float = 3600.0, block_s: float = 10.0) -> None:
+    import soundfile as sf
+
+    rng = np.random.default_rng(0)
+    n_block = int(block_s * fs)
+    n_total = int(duration_s * fs)
+    rpm = 800.0
+    with sf.SoundFile(str(path), "w", samplerate=fs, channels=1, subtype="PCM_16", format="WAV") as out:
+        for a in range(0, n_total, n_block):
+            t = (a + np.arange(min(n_block, n_total - a))) / fs
+            th = 2 * np.pi * rpm / 60 * t
+            x = 0.2 * np.cos(2 * th) + 0.1 * np.cos(4 * th + 1) + 0.02 * rng.standard_normal(t.size)
+            imp = np.zeros(t.size)
+            k = np.flatnonzero(np.diff(np.floor(2 * th / (2 * np.pi) + 0.3)) > 0)
+            imp[k] = 1.0
+            ring = np.exp(-np.arange(400) / 60.0) * np.sin(2 * np.pi * 3000 * np.arange(400) / fs)
+            x += 0.3 * np.convolve(imp, ring)[: t.size]
+            out.write((x / 2).astype(np.float32))
+
+
+def memory(folder: Path) -> None:
+    f = folder / "one_hour.wav"
+    t0 = time.perf_counter()
+    _write_hour(f)
+    t_write = time.perf_counter() - t0
+    rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    tracemalloc.start()
+    t0 = time.perf_counter()
+    res = _analyze(f)
+    t_an = time.perf_counter() - t0
+    _cur, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print("== one hour at 48 kHz (PCM_16 WAV, %.0f MB on disk, written in %.0f s) ==" % (f.stat().st_size / 1e6, t_write))
+    print(f"analysis time                {t_an:8.1f} s   {3600 / t_an:7.1f} x real time")
+    print(f"peak traced allocations      {peak / 1e6:8.1f} MB  (target <= 500 MB; the whole signal as float64 "
+          f"would be {3600 * 48000 * 8 / 1e6:.0f} MB)")
+    print(f"max resident set size        {rss:8.1f} MB  (before the analysis: {rss0:.1f} MB)")
+    print(f"  result: rpm median {res.track.summary()['median']:.1f}, duration {res.duration_s:.0f} s")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--no-hour", action="store_true", help="skip the one-hour memory part")
+    args = ap.parse_args(argv)
+    with tempfile.TemporaryDirectory() as d:
+        speed(Path(d))
+        if not args.no_hour:
+            memory(Path(d))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

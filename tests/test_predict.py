@@ -320,3 +320,77 @@ def test_plots_carry_units(tmp_path):
     import matplotlib.pyplot as plt
 
     plt.close("all")
+
+
+MC_TOML = (
+    '[driveline]\nexcitation = "random"\nduration_s = 0.5\ntransient_s = 0.5\n'
+    "[engine.variation]\nseed = 7\ncycles = 10\nn_compression_sd = 0.01\nn_expansion_sd = 0.01\n"
+    "pressure_rise_ratio_sd = 0.05\n"
+)
+
+
+def _driveline_or_skip():
+    try:
+        from rattlediag.models import driveline
+    except ImportError:
+        pytest.skip("driveline model not in this build")
+    if not hasattr(driveline, "simulate"):
+        pytest.skip("driveline model not in this build")
+
+
+def test_monte_carlo_over_the_combustion_scatter(tmp_path):
+    _driveline_or_skip()
+    cfg = config.loads(MC_TOML)
+    res = prediction.predict(cfg, speeds_rpm=[800.0], model="driveline", seeds=3, n_jobs=1)
+    assert [p.seed for p in res.points] == [7, 8, 9] and res.seeds == (7, 8, 9)
+    # each run is the plain prediction with that seed (reproducible), and the seeds differ
+    one = prediction.predict(config.replace(cfg, "engine.variation.seed", 8), speeds_rpm=[800.0],
+                             model="driveline", n_jobs=1).points[0]
+    assert one.rattle_power_W == res.points[1].rattle_power_W
+    assert len({p.rattle_power_W for p in res.points}) == 3
+    (st,) = res.monte_carlo()
+    pw = np.array([p.rattle_power_W for p in res.points])
+    assert st["runs"] == 3 and st["rattle_power_W_mean"] == pytest.approx(pw.mean())
+    lv = np.array([p.level_dBA for p in res.points if p.level_dBA is not None])
+    if lv.size:
+        assert st["level_dBA_energy_mean"] == pytest.approx(10 * np.log10(np.mean(10 ** (lv / 10))))
+        assert st["level_dBA_min"] <= st["level_dBA_energy_mean"] <= st["level_dBA_max"]
+
+
+@pytest.mark.parametrize(
+    "toml, args, match",
+    [
+        ("", ("--model", "impact"), "needs --model driveline"),
+        ("", ("--model", "driveline"), "driveline.excitation = 'random'"),
+        ('[driveline]\nexcitation = "random"\n', ("--model", "driveline"), "no scatter"),
+        ("", ("--model", "driveline", "--seeds", "0"), "--seeds=0 must be >= 1"),
+    ],
+    ids=["impact", "not-random", "no-scatter", "zero"],
+)
+def test_monte_carlo_refuses_what_cannot_scatter(cli, tmp_path, toml, args, match):
+    _driveline_or_skip()
+    c = tmp_path / "c.toml"
+    c.write_text(toml)
+    extra = () if "--seeds" in args else ("--seeds", "4")
+    r = cli("predict", c, "--speed-rpm", "800", *args, *extra)
+    assert r.exit_code == 2 and match in r.stderr
+
+
+@pytest.mark.slow
+def test_monte_carlo_cli_on_a_local_dask_cluster(cli, tmp_path):
+    _driveline_or_skip()
+    distributed = pytest.importorskip("dask.distributed")
+    c = tmp_path / "mc.toml"
+    c.write_text(MC_TOML)
+    local = cli("predict", c, "--model", "driveline", "--speed-rpm", "800", "--seeds", "2", "--json", "--jobs", "1")
+    assert local.exit_code == 0, local.stderr
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as lc:
+        r = cli("predict", c, "--model", "driveline", "--speed-rpm", "800", "--seeds", "2", "--json",
+                "--scheduler", lc.scheduler_address, "--out", tmp_path / "o")
+    assert r.exit_code == 0, r.stderr
+    doc = r.json()
+    assert doc["operating_points"] == local.json()["operating_points"]
+    assert doc["monte_carlo"]["seeds"] == [7, 8] and doc["monte_carlo"]["statistics"][0]["runs"] == 2
+    assert (tmp_path / "o" / "monte_carlo.csv").is_file()
+    table = cli("predict", c, "--model", "driveline", "--speed-rpm", "800", "--seeds", "2", "--jobs", "1")
+    assert table.exit_code == 0 and "Monte Carlo over engine.variation seeds 7..8" in table.stdout

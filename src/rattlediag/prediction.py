@@ -879,6 +879,8 @@ class OperatingPoint:
         without the dimensional scale).
     method : str
         'simulate' (model run) or 'map'.
+    seed : int or None
+        ``engine.variation.seed`` of a Monte Carlo run (None outside Monte Carlo).
     """
 
     speed_rpm: float
@@ -895,6 +897,7 @@ class OperatingPoint:
     level_dBA: float | None
     rattle_power_map_W: float | None = None
     method: str = "simulate"
+    seed: int | None = None
 
     def to_dict(self) -> dict:
         """The SPEC ``operating_points`` entry (JSON-ready)."""
@@ -972,18 +975,49 @@ class PredictResult:
 
     points: tuple
     calibration: Calibration
+    seeds: tuple = ()
+
+    def monte_carlo(self) -> list[dict]:
+        """Statistics per (speed, model) over the seeds of a Monte Carlo run ([] otherwise).
+
+        ``level_dBA_energy_mean`` is ``10 log10(mean 10^(L/10))`` over the rattling runs (the
+        level of the averaged power), with min and max; ``rattle_fraction`` the share of runs
+        that rattle.
+        """
+        if len(self.seeds) < 2:
+            return []
+        groups: dict[tuple, list] = {}
+        for p in self.points:
+            groups.setdefault((p.speed_rpm, p.model), []).append(p)
+        out = []
+        for (speed, model), pts in groups.items():
+            lv = np.array([p.level_dBA for p in pts if p.level_dBA is not None], dtype=float)
+            pr = np.array([p.rattle_power_W for p in pts], dtype=float)
+            out.append({
+                "speed_rpm": speed, "model": model, "runs": len(pts),
+                "rattle_fraction": float(np.mean([p.rattle for p in pts])),
+                "rattle_power_W_mean": float(np.mean(pr)),
+                "rattle_power_W_std": float(np.std(pr, ddof=1)) if len(pts) > 1 else 0.0,
+                "level_dBA_energy_mean": float(10 * np.log10(np.mean(10 ** (lv / 10)))) if lv.size else None,
+                "level_dBA_min": float(lv.min()) if lv.size else None,
+                "level_dBA_max": float(lv.max()) if lv.size else None,
+            })
+        return out
 
     def to_dict(self) -> dict:
-        """SPEC JSON of ``rattlediag predict``."""
-        return {
+        """SPEC JSON of ``rattlediag predict`` (plus ``monte_carlo`` statistics with several seeds)."""
+        d = {
             "operating_points": [p.to_dict() for p in self.points],
             "calibration": self.calibration.to_dict(),
         }
+        if len(self.seeds) > 1:
+            d["monte_carlo"] = {"seeds": list(self.seeds), "statistics": self.monte_carlo()}
+        return d
 
 
 def predict(cfg, *, speeds_rpm=None, model: str | None = None, calibration: Calibration | None = None,
             method: str = "simulate", n_jobs: int | None = None, scheduler: str | None = None,
-            progress=None) -> PredictResult:
+            seeds: int | None = None, progress=None) -> PredictResult:
     """Noise-level estimates and rattle verdicts over operating points.
 
     Parameters
@@ -1002,6 +1036,11 @@ def predict(cfg, *, speeds_rpm=None, model: str | None = None, calibration: Cali
         Local workers (default: the CPUs, at most one per point).
     scheduler : str, optional
         Dask scheduler address: run the points on that cluster (joblib's Dask backend).
+    seeds : int, optional
+        Monte Carlo over the combustion scatter: run every speed with this many seeds of
+        ``engine.variation`` (``seed``, ``seed + 1``, ...). Needs the driveline model with
+        ``driveline.excitation = 'random'`` and a non-zero scatter (the impact model's driver is
+        the deterministic engine torque).
     progress : callable, optional
         ``progress(done, total)``.
 
@@ -1022,6 +1061,41 @@ def predict(cfg, *, speeds_rpm=None, model: str | None = None, calibration: Cali
     if "driveline" in models:
         _driveline_module()
     cal = calibration if calibration is not None else calibration_from_config(cfg)
-    cases = [(cfg, s, m, cal, method) for s in speeds for m in models]
-    pts = sweep.run(predict_point, cases, n_jobs=n_jobs, scheduler=scheduler, progress=progress)
-    return PredictResult(points=tuple(pts), calibration=cal)
+    if seeds is None or seeds == 1:
+        cases = [(cfg, s, m, cal, method) for s in speeds for m in models]
+        pts = sweep.run(predict_point, cases, n_jobs=n_jobs, scheduler=scheduler, progress=progress)
+        return PredictResult(points=tuple(pts), calibration=cal)
+    seed_list = _check_monte_carlo(cfg, models, method, seeds)
+    cases = [(cfg, s, m, cal, method, sd) for s in speeds for m in models for sd in seed_list]
+    pts = sweep.run(_predict_seeded, cases, n_jobs=n_jobs, scheduler=scheduler, progress=progress)
+    return PredictResult(points=tuple(pts), calibration=cal, seeds=tuple(seed_list))
+
+
+def _check_monte_carlo(cfg, models, method, seeds) -> list[int]:
+    if not (isinstance(seeds, int) and seeds >= 1):
+        raise ParameterError(f"--seeds={seeds!r} must be an integer >= 1")
+    if models != ("driveline",) or method != "simulate":
+        raise ParameterError(
+            f"--seeds={seeds} needs --model driveline: the impact model's driver is the deterministic engine torque"
+        )
+    if cfg.driveline.excitation != "random":
+        raise ParameterError(
+            f"--seeds={seeds} needs driveline.excitation = 'random' (it is {cfg.driveline.excitation!r})"
+        )
+    v = cfg.engine.variation
+    if not (v.n_compression_sd > 0 or v.n_expansion_sd > 0 or v.pressure_rise_ratio_sd > 0):
+        raise ParameterError(
+            f"--seeds={seeds}: engine.variation has no scatter (n_compression_sd, n_expansion_sd, "
+            "pressure_rise_ratio_sd all 0): every seed would give the same result"
+        )
+    return [v.seed + i for i in range(seeds)]
+
+
+def _predict_seeded(cfg, speed_rpm, model, calibration, method, seed) -> OperatingPoint:
+    """One Monte Carlo run: the operating point with ``engine.variation.seed = seed``."""
+    import dataclasses
+
+    from . import config
+
+    p = predict_point(config.replace(cfg, "engine.variation.seed", int(seed)), speed_rpm, model, calibration, method)
+    return dataclasses.replace(p, seed=int(seed))

@@ -54,6 +54,22 @@ def format_table(result) -> str:
     return "\n".join(out)
 
 
+def format_monte_carlo(result) -> str:
+    """Monte Carlo statistics per speed as a plain-text table."""
+    head = ["speed", "model", "runs", "rattle", "P_R mean", "P_R std", "level", "min", "max"]
+    units = ["[rpm]", "", "", "[%]", "[W]", "[W]", "[dB(A)]", "[dB(A)]", "[dB(A)]"]
+    rows = [[f"{m['speed_rpm']:.0f}", m["model"], str(m["runs"]), f"{100 * m['rattle_fraction']:.0f}",
+             f"{m['rattle_power_W_mean']:.2e}", f"{m['rattle_power_W_std']:.1e}",
+             _fmt(m["level_dBA_energy_mean"], ".1f"), _fmt(m["level_dBA_min"], ".1f"), _fmt(m["level_dBA_max"], ".1f")]
+            for m in result.monte_carlo()]
+    width = [max(len(h), len(u), *(len(r[i]) for r in rows)) for i, (h, u) in enumerate(zip(head, units))]
+    line = lambda cells: "  ".join(c.ljust(w) if i == 1 else c.rjust(w) for i, (c, w) in enumerate(zip(cells, width))).rstrip()  # noqa: E731,E501
+    out = [line(head), line(units), "  ".join("-" * w for w in width)] + [line(r) for r in rows]
+    out += ["", f"Monte Carlo over engine.variation seeds {result.seeds[0]}..{result.seeds[-1]}; "
+                "level = energy mean over the rattling runs"]
+    return "\n".join(out)
+
+
 @app.command("predict")
 def predict_cmd(
     config_file: Optional[Path] = typer.Argument(None, metavar="[CONFIG]", help=CONFIG_ARG_HELP),
@@ -65,6 +81,11 @@ def predict_cmd(
     ),
     method: str = typer.Option(
         "simulate", "--method", help="simulate (run the model) | map (impact model: look P_R up in the p_R map)."
+    ),
+    seeds: Optional[int] = typer.Option(
+        None, "--seeds", help=(
+            "Monte Carlo over the combustion scatter: this many seeds of engine.variation per speed "
+            "(driveline model, driveline.excitation = 'random')."),
     ),
     jobs: Optional[int] = typer.Option(None, "--jobs", help="Parallel local workers (default: automatic: in-process while the points are quick, else one per CPU)."),
     scheduler: Optional[str] = typer.Option(
@@ -91,6 +112,8 @@ def predict_cmd(
         raise ParameterError(f"--model {model!r} is not known: use impact, driveline or both")
     if method not in ("simulate", "map"):
         raise ParameterError(f"--method {method!r} is not known: use simulate or map")
+    if seeds is not None and seeds < 1:
+        raise ParameterError(f"--seeds={seeds} must be >= 1")
     if jobs is not None and jobs < 1:
         raise ParameterError(f"--jobs={jobs} must be >= 1")
     cfg = load_config(config_file)
@@ -105,18 +128,20 @@ def predict_cmd(
         register_input(calibration)
         cal = prediction.load_calibration(calibration, cfg)
     n_models = 2 if (model or cfg.predict.model) == "both" else 1
-    total = len(speed_list if speed_list is not None else cfg.predict.speeds_rpm) * n_models
+    total = len(speed_list if speed_list is not None else cfg.predict.speeds_rpm) * n_models * (seeds or 1)
     with progress(total, "predict", enabled=sys.stderr.isatty()) as bar:
         task = bar.add_task("predict", total=total)
         result = prediction.predict(
             cfg, speeds_rpm=speed_list, model=model, calibration=cal, method=method, n_jobs=jobs,
-            scheduler=scheduler, progress=lambda done, tot: bar.update(task, completed=done),
+            scheduler=scheduler, seeds=seeds, progress=lambda done, tot: bar.update(task, completed=done),
         )
     doc = result.to_dict()
     if folder is not None:
         _write_outputs(folder, result, doc, cfg)
     if as_json:
         emit_json(doc)
+    elif len(result.seeds) > 1:
+        typer.echo(format_monte_carlo(result))
     else:
         typer.echo(format_table(result))
 
@@ -126,9 +151,12 @@ def _write_outputs(folder: Path, result, doc: dict, cfg) -> None:
     from ..display import sound
 
     names = ["speed_rpm", "model", "rattle", "regime", "C_M", "C_s", "gamma", "eta", "restitution",
-             "impacts_per_s", "rattle_power_W", "level_dBA", "rattle_power_map_W", "method"]
+             "impacts_per_s", "rattle_power_W", "level_dBA", "rattle_power_map_W", "method", "seed"]
     rows = [[("" if getattr(p, n) is None else getattr(p, n)) for n in names] for p in result.points]
     write_csv(folder / "predict.csv", names, rows)
     write_json(folder / "predict.json", doc)
+    mc = result.monte_carlo()
+    if mc:
+        write_csv(folder / "monte_carlo.csv", list(mc[0]), [["" if v is None else v for v in m.values()] for m in mc])
     sound.save_level_vs_speed(result, folder / "level_vs_speed.png")
     sound.save_regime_map(result, folder / "regime_map.png", restitution=cfg.gear.restitution)

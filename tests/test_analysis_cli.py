@@ -176,3 +176,17 @@ def test_output_never_overwrites_input(cli, tmp_path):
     r = cli("analyze", p, "--rpm", "800", "--out", out)
     assert r.exit_code == 2 and "input file" in r.stderr
     assert p.read_bytes() == before
+
+
+def test_loudness_option_and_config_bandwidth(cli, idle_wav, tmp_path):
+    from rattlediag.levels import loudness_zwst
+
+    (tmp_path / "c.toml").write_text("[analysis]\nvk_bandwidth_orders = 0.5\nloudness_span_s = 2.0\n")
+    r = cli("analyze", idle_wav, "--loudness", "--config", tmp_path / "c.toml", "--json")
+    assert r.exit_code == 0, r.stderr
+    ld = r.json()["loudness"]
+    x, fs = sf.read(idle_wav)
+    assert ld["span_s"] == pytest.approx(2.0)
+    assert ld["loudness_sone"] == pytest.approx(loudness_zwst(x[: int(2 * fs)], fs)[0], rel=1e-9)
+    (tmp_path / "bad.toml").write_text("[analysis]\nvk_bandwidth_orders = -1\n")
+    _one_error_line(cli("analyze", idle_wav, "--config", tmp_path / "bad.toml"), "analysis.vk_bandwidth_orders")

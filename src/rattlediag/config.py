@@ -519,6 +519,12 @@ class AnalysisConfig(_Section):
     band_high_Hz: float = param(8000.0, doc="upper edge of the impact band [Hz]", gt=0)
     min_rpm: float = param(400.0, doc="lowest engine speed searched by the rpm estimator [rpm]", gt=0)
     max_rpm: float = param(6000.0, doc="highest engine speed searched [rpm]", gt=0)
+    vk_bandwidth_orders: float = param(
+        0.25, doc="Vold-Kalman bandwidth of the order-level tracks [orders]", gt=0, le=10
+    )
+    loudness_span_s: float = param(
+        10.0, doc="seconds from the start used for the ISO 532-1 loudness (analyze --loudness) [s]", gt=0, le=600
+    )
 
     def _check(self) -> None:
         if self.band_high_Hz <= self.band_low_Hz:

@@ -111,6 +111,7 @@ class AnalysisResult:
             "channel": self.channel,
             "level_dB": self.level_dB,
             "level_dBA": self.level_dBA,
+            "loudness": self.extra.get("loudness"),
             "rpm": rpm,
             "orders": self.orders,
             "impulsiveness": self.impulsiveness,
@@ -194,7 +195,8 @@ def analyze_source(
     acfg=None,
     weighting: str = "Z",
     orders_vk: tuple[float, ...] | None = None,
-    vk_bandwidth_orders: float = 0.25,
+    vk_bandwidth_orders: float | None = None,
+    loudness: bool = False,
     block_frames: int = 1 << 17,
     max_display_frames: int = 1200,
     progress=None,
@@ -220,8 +222,11 @@ def analyze_source(
     orders_vk : tuple of float, optional
         Orders extracted with the Vold-Kalman filter for the order-vs-rpm levels
         (default: the firing order and its double).
-    vk_bandwidth_orders : float
-        Vold-Kalman bandwidth [orders].
+    vk_bandwidth_orders : float, optional
+        Vold-Kalman bandwidth [orders] (default ``acfg.vk_bandwidth_orders``).
+    loudness : bool
+        Also compute the ISO 532-1 stationary loudness [sone] of the first
+        ``acfg.loudness_span_s`` seconds (:func:`rattlediag.levels.loudness_zwst`; slow).
     block_frames : int
         Samples per block read.
     max_display_frames : int
@@ -238,6 +243,8 @@ def analyze_source(
     from ..config import AnalysisConfig
 
     acfg = acfg or AnalysisConfig()
+    if vk_bandwidth_orders is None:
+        vk_bandwidth_orders = acfg.vk_bandwidth_orders
     speed = speed or SpeedSource()
     kind = speed.kind()
     fo = rpm_mod.firing_order(cylinders, strokes)
@@ -281,6 +288,8 @@ def analyze_source(
     centre = math.sqrt(lo_hz * hi_hz)
     spec = _SpecAccumulator(fs, min(acfg.n_fft, 1 << 15), acfg.hop, src.n_frames, max_display_frames)
     low_parts, env_parts, rpm_parts = [], [], []
+    n_loud = int(acfg.loudness_span_s * fs) if loudness else 0
+    loud_parts: list[np.ndarray] = []
     clip_count = 0
     max_raw = 0.0
     at_max = 0
@@ -332,6 +341,8 @@ def analyze_source(
         if tacho is not None:
             tacho.update(blk[-1])
         spec.update(x)
+        if n_done < n_loud:
+            loud_parts.append(x[: n_loud - n_done].copy())
         n_done += x.size
         if progress is not None:
             progress(min(1.0, n_done / max(src.n_frames, 1)))
@@ -363,6 +374,12 @@ def analyze_source(
         "band_Hz": [lo_hz, hi_hz],
         "subband_kurtosis": [sm.kurtosis if not silent else None for sm in submom],
     }
+    loud = None
+    if loudness and not silent:
+        from ..levels import loudness_zwst
+
+        seg = np.concatenate(loud_parts)
+        loud = {"loudness_sone": loudness_zwst(seg, fs)[0], "span_s": seg.size / fs, "method": "ISO 532-1 stationary"}
     # ------------------------------------------------------------------ speed
     track = None
     if kind == "given":
@@ -411,7 +428,7 @@ def analyze_source(
         file=str(src.path), sample_rate_Hz=fs, duration_s=dur, channel=ch, level_dB=level, level_dBA=level_a,
         track=track, order_spec=ospec, orders=strongest, impulsiveness=impuls, features=features, verdict=verdict,
         spectrogram=spec.result(weighting), order_tracks=vk_tracks, warnings=warn,
-        extra={"fs_low_Hz": fs_low, "cylinders": cylinders, "strokes": strokes},
+        extra={"fs_low_Hz": fs_low, "cylinders": cylinders, "strokes": strokes, "loudness": loud},
     )
 
 

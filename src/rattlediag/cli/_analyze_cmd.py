@@ -26,7 +26,10 @@ def analyze_cmd(
     strokes: int = typer.Option(4, "--strokes", help="4 (four-stroke) or 2 (two-stroke)."),
     orders: Optional[str] = typer.Option(
         None, "--orders", help="Orders extracted by the Vold-Kalman filter, e.g. '2,4' (default: firing order and double)."),
-    vk_bandwidth: float = typer.Option(0.25, "--vk-bandwidth", help="Vold-Kalman bandwidth [orders]."),
+    vk_bandwidth: Optional[float] = typer.Option(
+        None, "--vk-bandwidth", help="Vold-Kalman bandwidth [orders] (default: analysis.vk_bandwidth_orders, 0.25)."),
+    loudness: bool = typer.Option(
+        False, "--loudness", help="Add the ISO 532-1 loudness [sone] of the first analysis.loudness_span_s seconds (slower)."),
     a_weighted: bool = typer.Option(False, "--a-weighted", help="A-weight the spectrogram plots."),
     config_file: Optional[Path] = typer.Option(None, "--config", help="TOML file whose [analysis] table sets FFT sizes, impact band and rpm range."),
     as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
@@ -50,7 +53,7 @@ def analyze_cmd(
         raise ParameterError(f"--strokes={strokes} must be 4 or 2")
     if not 1 <= cylinders <= 24:
         raise ParameterError(f"--cylinders={cylinders} must be in 1..24")
-    if not vk_bandwidth > 0:
+    if vk_bandwidth is not None and not vk_bandwidth > 0:
         raise ParameterError(f"--vk-bandwidth={vk_bandwidth:g} must be > 0 [orders]")
     vk_orders = None
     if orders:
@@ -76,7 +79,7 @@ def analyze_cmd(
         src = open_signal(file, sample_rate=sample_rate)
         res = analyze_source(src, channel=channel, pa_per_unit=pa_per_unit, speed=speed, cylinders=cylinders,
                              strokes=strokes, acfg=cfg.analysis, weighting="A" if a_weighted else "Z",
-                             orders_vk=vk_orders, vk_bandwidth_orders=vk_bandwidth)
+                             orders_vk=vk_orders, vk_bandwidth_orders=vk_bandwidth, loudness=loudness)
     doc = res.to_dict()
     doc["warnings"] = doc["warnings"] + [str(w.message) for w in caught if issubclass(w.category, RattleDiagWarning)]
     if folder is not None:
@@ -99,7 +102,8 @@ def analyze_cmd(
     rat = doc["rattle"]
     lines = [
         f"{Path(doc['file']).name}: {doc['duration_s']:.2f} s at {doc['sample_rate_Hz']:g} Hz, channel {doc['channel']}",
-        f"level {_f(doc['level_dB'])} dB, {_f(doc['level_dBA'])} dB(A)",
+        f"level {_f(doc['level_dB'])} dB, {_f(doc['level_dBA'])} dB(A)"
+        + (f", loudness {doc['loudness']['loudness_sone']:.1f} sone" if doc.get("loudness") else ""),
         f"speed ({r['source']}): median {_f(r['median'], 0)} rpm, {_f(r['min'], 0)}..{_f(r['max'], 0)} rpm",
         "orders: " + ", ".join(f"{o['order']:g} ({o['level_dB']:.1f} dB)" for o in doc["orders"][:5]),
         f"rattle: {'YES' if rat['detected'] else 'no'} (confidence {rat['confidence']:.2f}, severity {rat['severity']}, "

@@ -84,6 +84,7 @@ def main() -> None:
     from rattlediag.synthesis.wav import write_render
 
     with tempfile.TemporaryDirectory() as d:
+        write_render(Path(d) / "warm.wav", cfg, duration_s=0.5, fs=fs)  # warm-up: model JIT, filters
         t = time.perf_counter()
         side = write_render(Path(d) / "bench.wav", cfg, duration_s=dur, fs=fs)
         t_file = time.perf_counter() - t

@@ -88,6 +88,8 @@ def test_calibrate_refuses_its_input_as_output_and_missing_files(cli, tmp_path):
     assert r.exit_code == 2 and "does not exist" in r.stderr
     r = cli("calibrate", csvf, "-o", tmp_path / "no" / "c.toml")
     assert r.exit_code == 2 and "does not exist" in r.stderr
+    r = cli("calibrate", csvf, "-o", tmp_path)
+    assert r.exit_code == 2 and "is a directory" in r.stderr
 
 
 def test_predict_refuses_a_malformed_calibration_file(cli, tmp_path):

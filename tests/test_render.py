@@ -102,8 +102,10 @@ def test_render_through_a_measured_frf(cli, tmp_path):
         (("--duration", "0"), "--duration=0 must be > 0"),
         (("--duration", "-2"), "--duration=-2 must be > 0"),
         (("--model", "both"), "--model 'both'"),
+        (("--sample-rate", "500000"), "--sample-rate=500000 Hz must be <= 384000"),
+        (("--duration", "4000"), "--duration=4000 s must be <= 3600"),
     ],
-    ids=["rate", "zero-duration", "negative-duration", "model"],
+    ids=["rate", "zero-duration", "negative-duration", "model", "high-rate", "long"],
 )
 def test_render_bad_options_exit_2(cli, tmp_path, args, match):
     r = cli("render", "-o", tmp_path / "x.wav", *args)

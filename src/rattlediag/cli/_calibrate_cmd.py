@@ -61,6 +61,10 @@ def calibrate_cmd(
         raise ParameterError(f"--fixed-slope={fixed_slope:g} must be in (0, 100] dB/decade")
     register_input(stand_csv)
     guard_not_input(output)
+    if output.is_dir():
+        from ..errors import DataFileError
+
+        raise DataFileError(f"-o {str(output)!r} is a directory; give the calibration file's name")
     if not output.resolve().parent.is_dir():
         from ..errors import DataFileError
 

@@ -15,13 +15,17 @@ import numpy as np
 
 from ..errors import DataFileError, ParameterError
 
-__all__ = ["MIN_SAMPLE_RATE_HZ", "LOUDNESS_SPAN_S", "check_output_path", "sidecar_path", "write_render"]
+__all__ = ["MIN_SAMPLE_RATE_HZ", "MAX_SAMPLE_RATE_HZ", "MAX_DURATION_S", "LOUDNESS_SPAN_S", "check_output_path", "sidecar_path", "write_render"]
 
 LOUDNESS_SPAN_S = 5.0
 """Seconds at the start of a render whose loudness is computed on request."""
 
 MIN_SAMPLE_RATE_HZ = 16000.0
 """Lowest sample rate accepted for rendering [Hz] (housing modes up to 8 kHz)."""
+MAX_SAMPLE_RATE_HZ = 384000.0
+"""Highest sample rate accepted [Hz] (as ``render.sample_rate_Hz``)."""
+MAX_DURATION_S = 3600.0
+"""Longest render [s] (as ``render.duration_s``)."""
 
 
 def sidecar_path(wav: str | Path) -> Path:
@@ -158,8 +162,12 @@ def write_render(path: str | Path, cfg, *, model: str | None = None, speed_rpm: 
     seed = rc.seed if seed is None else int(seed)
     if not (math.isfinite(duration_s) and duration_s > 0):
         raise ParameterError(f"--duration={duration_s:g} must be > 0 s")
+    if duration_s > MAX_DURATION_S:
+        raise ParameterError(f"--duration={duration_s:g} s must be <= {MAX_DURATION_S:g} s")
     if not (math.isfinite(fs) and fs >= MIN_SAMPLE_RATE_HZ):
         raise ParameterError(f"--sample-rate={fs:g} Hz must be >= {MIN_SAMPLE_RATE_HZ:g} Hz")
+    if fs > MAX_SAMPLE_RATE_HZ:
+        raise ParameterError(f"--sample-rate={fs:g} Hz must be <= {MAX_SAMPLE_RATE_HZ:g} Hz")
     if abs(fs - round(fs)) > 1e-9:
         raise ParameterError(f"--sample-rate={fs:g} Hz must be a whole number of Hz for WAV")
     wav = check_output_path(path)

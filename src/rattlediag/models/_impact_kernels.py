@@ -254,8 +254,9 @@ def find_splits(a, n, p, invg, period, nsamp):
     """Sign changes of ``f(t)`` on ``[0, period]`` and the sign on each piece.
 
     The interval is sampled on ``nsamp`` points; a sub-interval whose end values
-    have the same sign is certified root-free with the bound ``|f'| <= M3 =
-    sum |a_k| n_k^3`` (``f >= (f0 + f1 - M3 h)/2``), else bisected, down to a
+    have the same sign is certified root-free with the bounds ``|f'| <= M3 =
+    sum |a_k| n_k^3`` (``|f| >= (|f0| + |f1| - M3 h)/2``) or ``|f''| <= M4 = sum
+    |a_k| n_k^4`` (``|f| >= min(|f0|, |f1|) - M4 h^2/8``), else bisected, down to a
     depth limit where an unresolved tangency only adds a harmless split point.
 
     Returns
@@ -266,8 +267,10 @@ def find_splits(a, n, p, invg, period, nsamp):
         +1 where ``f > 0`` (the gap is convex), -1 where ``f <= 0``.
     """
     m3 = 0.0
+    m4 = 0.0
     for k in range(a.size):
         m3 += abs(a[k]) * n[k] ** 3
+        m4 += abs(a[k]) * n[k] ** 4
     cap = 4 * nsamp + 64
     roots = np.empty(cap)
     nr = 0
@@ -304,8 +307,17 @@ def find_splits(a, n, p, invg, period, nsamp):
                     nr += 1
                 continue
             w = x1 - x0
-            if abs(f0) + abs(f1) - m3 * w > 0.0 and f0 != 0.0 and f1 != 0.0:
+            if f0 == 0.0 and f1 == 0.0:
+                # numerically flat at zero (a tangency, e.g. Gamma = 1 at pi/2): no sign
+                # change can be resolved below rounding, and none is counted
                 continue
+            if f0 != 0.0 and f1 != 0.0:
+                if abs(f0) + abs(f1) - m3 * w > 0.0:
+                    continue
+                # |f''| <= M4: f stays within M4 w^2/8 of its chord, so near a tangency
+                # only the intervals next to it need subdividing
+                if min(abs(f0), abs(f1)) > 0.125 * m4 * w * w:
+                    continue
             if d >= 60 or w <= 4.0 * _EPS * period:
                 if nr < cap:
                     roots[nr] = 0.5 * (x0 + x1)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import math
 
+import numpy as np
 import pytest
 
 SPEC_FIELDS = (
@@ -142,3 +143,23 @@ def test_bad_config_value_names_the_key(cli, tmp_path):
     p.write_text("[impact]\nchatter_speed_tol = -1.0\n")
     r = cli("simulate", str(p), "--json")
     assert r.exit_code == 2 and "impact.chatter_speed_tol" in r.stderr
+
+
+def test_display_functions_return_labelled_axes():
+    from rattlediag.display import impact as dimpact
+    from rattlediag.models.impact import simulate_dimless
+
+    r = simulate_dimless(3.0, 2.0, 0.6, cycles=12, transient_cycles=10, trajectory=True, samples_per_cycle=200)
+    for fn in (dimpact.plot_displacement, dimpact.plot_phase_plane, dimpact.plot_impact_map):
+        ax = fn(r)
+        assert "[" in ax.get_xlabel() and "[" in ax.get_ylabel()  # units in the labels
+        assert ax.lines
+    # the phase-plane curve carries the exact pre/post-impact states with the jumps left open
+    tau = r.trajectory["tau"]
+    inside = (r.impact_tau > tau[0]) & (r.impact_tau < tau[-1])
+    z, u = dimpact._with_jumps(r, r.trajectory)
+    assert inside.sum() == 6 and np.isnan(u).sum() == 6  # 3 impacts per cycle, 2 cycles sampled
+    k = np.nonzero(np.isnan(u))[0]
+    # across each break: the relative velocity reverses with ratio -e (restitution 0.6)
+    assert np.allclose(u[k + 1], -0.6 * u[k - 1], rtol=1e-12)
+    assert np.all((z[k - 1] == 0.0) | (z[k - 1] == 2.0))

@@ -418,3 +418,25 @@ def test_low_speed_vs_drag_no_rattle():
     cfg = config.replace(config.default(), "loose_gears.0.drag_torque_Nm", 0.4)
     r = impact.simulate(cfg, cycles=30, transient_cycles=10)
     assert r.gamma < 1.0 and r.regime == "no_impact"
+
+
+def test_uneven_firing_gives_half_orders_and_a_two_cycle_driver():
+    """Firing intervals 170/190 deg: orders 1, 3, ... appear, i.e. harmonics n = 1/2, 3/2 of the firing frequency."""
+    cfg = config.replace(config.default(), "engine.firing_intervals_deg", (170.0, 190.0, 170.0, 190.0))
+    p = impact.physical_params(cfg)
+    assert p.driver.period_cycles == 2
+    assert np.any(np.isclose(p.driver.multiples, 0.5))
+    tau = np.linspace(0, 4 * math.pi, 400001)
+    assert np.max(-p.driver.dds(tau)) == pytest.approx(1.0, rel=1e-6)  # Gamma = Gamma_eff
+    r = impact.simulate(cfg, cycles=200, transient_cycles=100)
+    if r.period_cycles is not None:
+        assert r.period_cycles % 2 == 0  # a period of the motion is a multiple of the driver's
+
+
+def test_harmonic_driver_speed_override_uses_the_firing_frequency():
+    cfg = config.replace(config.default(), "impact.driver", "harmonic")
+    p = impact.physical_params(cfg, speed_rpm=900.0)
+    assert p.omega_rad_s == pytest.approx(2 * math.pi * 30.0, rel=1e-15)  # 4 cylinders, 900 rpm: 30 Hz
+    assert p.X1_m == cfg.impact.amplitude_m
+    with pytest.raises(ParameterError, match="speed-rpm=-1"):
+        impact.physical_params(cfg, speed_rpm=-1.0)

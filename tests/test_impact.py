@@ -440,3 +440,20 @@ def test_harmonic_driver_speed_override_uses_the_firing_frequency():
     assert p.X1_m == cfg.impact.amplitude_m
     with pytest.raises(ParameterError, match="speed-rpm=-1"):
         impact.physical_params(cfg, speed_rpm=-1.0)
+
+
+def test_rattle_power_scales_as_m2_X1_squared_omega_cubed():
+    """REFERENCE §1.4: p_R depends on (Gamma, eta, e) only; P_R = p_R m2 X1^2 omega^3.
+
+    Doubling X1, the drag and the backlash keeps Gamma and eta, so P_R grows by exactly 4.
+    """
+    base = config.replace(config.default(), "impact.driver", "harmonic")
+    big = config.replace(base, "impact.amplitude_m", 2 * base.impact.amplitude_m)
+    big = config.replace(big, "loose_gears.0.drag_torque_Nm", 2 * base.gear.drag_torque_Nm)
+    big = config.replace(big, "loose_gears.0.backlash_m", 2 * base.gear.backlash_m)
+    r1 = impact.simulate(base, cycles=80, transient_cycles=40)
+    r2 = impact.simulate(big, cycles=80, transient_cycles=40)
+    assert r2.gamma == pytest.approx(r1.gamma, rel=1e-12) and r2.eta == pytest.approx(r1.eta, rel=1e-12)
+    assert r1.rattle_power_dimless > 0
+    assert r2.rattle_power_dimless == pytest.approx(r1.rattle_power_dimless, rel=1e-9)
+    assert r2.rattle_power_W == pytest.approx(4 * r1.rattle_power_W, rel=1e-9)

@@ -457,3 +457,10 @@ def test_rattle_power_scales_as_m2_X1_squared_omega_cubed():
     assert r1.rattle_power_dimless > 0
     assert r2.rattle_power_dimless == pytest.approx(r1.rattle_power_dimless, rel=1e-9)
     assert r2.rattle_power_W == pytest.approx(4 * r1.rattle_power_W, rel=1e-9)
+
+
+def test_initial_state_is_checked():
+    with pytest.raises(ParameterError, match="must point into the gap"):
+        simulate_dimless(2.0, 1.0, 0.5, cycles=3, transient_cycles=0, initial=(0.1, 0.0, -0.5))
+    with pytest.raises(ParameterError, match="0 <= zeta0 <= eta"):
+        simulate_dimless(2.0, 1.0, 0.5, cycles=3, transient_cycles=0, initial=(0.1, 1.5, 0.0))

@@ -515,6 +515,8 @@ def simulate_dimless(
         tau0, z0, u0 = (float(x) for x in initial)
         if not (0.0 <= z0 <= eta_f) or not (0.0 <= tau0 < tau_end):
             raise ParameterError(f"initial={initial} must have 0 <= zeta0 <= eta and 0 <= tau0 < 2 pi cycles")
+        if (z0 == 0.0 and u0 < 0.0) or (z0 == eta_f and u0 > 0.0):
+            raise ParameterError(f"initial={initial}: on a flank the relative velocity must point into the gap")
         kper = int(tau0 // period)
         t0 = tau0 - kper * period
         mode = K.MODE_FLIGHT

@@ -464,3 +464,18 @@ def test_initial_state_is_checked():
         simulate_dimless(2.0, 1.0, 0.5, cycles=3, transient_cycles=0, initial=(0.1, 0.0, -0.5))
     with pytest.raises(ParameterError, match="0 <= zeta0 <= eta"):
         simulate_dimless(2.0, 1.0, 0.5, cycles=3, transient_cycles=0, initial=(0.1, 1.5, 0.0))
+
+
+@pytest.mark.parametrize("case", [(3.0, 2.0, 0.6), (1.3, math.inf, 0.5)], ids=["two-sided", "period-1"])
+def test_energy_bookkeeping_without_sticking(case):
+    """§6 row 15 for bouncing orbits (e > 0, no sticking): sum 1/2 (1 - e^2) v^2 = sum J_i x1'(t_i)."""
+    init = None if math.isfinite(case[1]) else (0.3, 0.0, 2.0 - math.cos(0.3))
+    r = simulate_dimless(*case, cycles=300, transient_cycles=280, initial=init)
+    assert not np.any(r.impact_sticks) and r.period_cycles == 1
+    sel = r.impact_cycle == 290
+    e = r.restitution
+    u_minus = np.where(r.impact_flank[sel] == 1, -1.0, 1.0) * r.impact_speed[sel]
+    impulsive = float(np.sum((1 + e) * (-u_minus) * np.cos(r.impact_tau[sel])))  # J = u+ - u- = -(1+e) u-
+    losses = float(np.sum(0.5 * (1 - e * e) * r.impact_speed[sel] ** 2))
+    assert losses > 0
+    assert impulsive == pytest.approx(losses, rel=1e-9)  # steady orbit converged to ~1e-12

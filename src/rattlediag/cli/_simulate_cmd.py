@@ -23,7 +23,7 @@ def simulate_cmd(
     transient_cycles: Optional[int] = typer.Option(
         None, "--transient-cycles", help="Impact model: cycles discarded before events are reported."
     ),
-    duration: Optional[float] = typer.Option(None, "--duration", help="Driveline: simulated time [s] after the transient."),
+    duration: Optional[float] = typer.Option(None, "--duration", help="Simulated time [s] after the transient (impact model with a CONFIG: whole forcing cycles covering it)."),
     speed_rpm: Optional[float] = typer.Option(None, "--speed-rpm", help="Engine speed [rpm] (overrides the config)."),
     as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
     out: Optional[Path] = typer.Option(None, "--out", help=OUT_HELP),

@@ -21,7 +21,7 @@ def rendered(tmp_path_factory):
     (d / "norattle.toml").write_text(NO_RATTLE)
     files = {}
     for name, extra in (("rattle", []), ("quiet", [str(d / "norattle.toml")]),
-                        ("rattle900", ["--speed-rpm", "900", "--seed", "4"])):
+                        ("rattle750", ["--speed-rpm", "750", "--seed", "4"])):
         out = d / f"{name}.wav"
         code = main(["render", *extra, "-o", str(out), "--duration", "4", "--sample-rate", "16000"])
         assert code == 0
@@ -29,7 +29,7 @@ def rendered(tmp_path_factory):
     return files
 
 
-@pytest.mark.parametrize("name", ["rattle", "rattle900"])
+@pytest.mark.parametrize("name", ["rattle", "rattle750"])
 def test_rendered_rattle_is_found(cli, rendered, name):
     wav, side = rendered[name]
     assert side["impacts"] > 0

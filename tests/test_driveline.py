@@ -35,6 +35,16 @@ def _cfg(**dotted):
     return cfg
 
 
+def _overrun(cfg=None):
+    """A pre-damper that is overrun every firing cycle (3 deg travel, 0.2 kg m^2 flywheel):
+    the clutch jumps into stage 2 twice per cycle and the loose gear rattles double-sided
+    with period 1. Tests that need a strongly excited periodic steady state use it; the
+    default (5 deg travel) stays in stage 1 and rattles mildly and irregularly at 800 rpm."""
+    cfg = config.default() if cfg is None else cfg
+    cfg = config.replace(cfg, "clutch.transition_angle_deg", 3.0)
+    return config.replace(cfg, "driveline.flywheel_inertia_kg_m2", 0.2)
+
+
 def _gear(cfg, **kw):
     return dataclasses.replace(cfg, loose_gears=(dataclasses.replace(cfg.loose_gears[0], **kw),))
 
@@ -209,14 +219,14 @@ def test_harmonic_response_equals_analytic_steady_state(order):
 def test_energy_identity_closes_with_all_mechanisms():
     """Engine work + mesh-switch work = dissipation + stored change, with impacts, dry
     friction, stage changes, the time-varying mesh and the governor all active."""
-    res = D.simulate(config.default(), duration_s=0.5, transient_s=0.5, sample_rate_Hz=2000.0)
+    res = D.simulate(_overrun(), duration_s=0.5, transient_s=0.5, sample_rate_Hz=2000.0)
     e = res.energy
     assert res.stats["clutch_stage_changes"] > 0 and res.stats["mesh_switches"] > 0 and len(res.events[0]) > 0
     assert abs(e["balance_error_J"]) < 1e-6 * e["engine_work_J"]  # J, integrator accuracy
 
 
 def test_engine_work_equals_dissipation_over_steady_periods():
-    cfg = config.default()
+    cfg = _overrun()
     t_fire = 1.0 / FIRING_HZ_800
     # 5 s transient: the governor and the creep of the regularised clutch friction settle
     res = D.simulate(cfg, duration_s=10 * t_fire, transient_s=5.0, sample_rate_Hz=4000.0)
@@ -337,7 +347,7 @@ def test_high_drag_gives_no_impact():
 
 
 def test_regimes_change_as_the_engine_torque_grows():
-    cfg = config.default()
+    cfg = _overrun()
     seen = []
     for s in (0.02, 0.1, 1.0):
         r = D.simulate(cfg, duration_s=0.6, transient_s=1.5, sample_rate_Hz=2000.0, torque_scale=s)
@@ -376,7 +386,7 @@ def test_clutch_regularisation_does_not_change_results():
     v_default = config.default().clutch.smoothing_velocity_rad_per_s
     out = []
     for v0 in (v_default, v_default / 4):
-        cfg = _cfg(clutch__smoothing_velocity_rad_per_s=v0)
+        cfg = _overrun(_cfg(clutch__smoothing_velocity_rad_per_s=v0))
         r = D.simulate(cfg, duration_s=0.6, transient_s=1.5, sample_rate_Hz=4000.0)
         v = r.events[0].speed_m_s
         out.append((np.count_nonzero(v > 0.02 * v.max()), r.rattle_power_W,
@@ -537,7 +547,7 @@ def test_kernel_agrees_with_solve_ivp_hybrid_reference():
 
     from rattlediag.models import _driveline_kernels as K
 
-    sysm = D.build_system(config.default())
+    sysm = D.build_system(_overrun())
     span = 0.06
     res = D.simulate_system(sysm, duration_s=span, transient_s=0.0, sample_rate_Hz=1000.0, impact_speed_min_m_s=0.0)
     y, modes, bnext = D._initial_state(sysm)

@@ -394,3 +394,22 @@ def test_monte_carlo_cli_on_a_local_dask_cluster(cli, tmp_path):
     assert (tmp_path / "o" / "monte_carlo.csv").is_file()
     table = cli("predict", c, "--model", "driveline", "--speed-rpm", "800", "--seeds", "2", "--jobs", "1")
     assert table.exit_code == 0 and "Monte Carlo over engine.variation seeds 7..8" in table.stdout
+
+
+def test_rattle_verdict_needs_impacts_and_an_audible_level():
+    from rattlediag.prediction import is_rattle
+
+    assert not is_rattle("no_impact", 0.0, None, 30.0)
+    assert not is_rattle("single_sided", 270.0, -22.0, 30.0)  # grazing orbit: impacts, no energy
+    assert is_rattle("single_sided", 270.0, 45.0, 30.0)
+    assert not is_rattle("irregular", 0.0, 50.0, 30.0)
+
+
+def test_predict_json_states_the_rattle_rule(cli):
+    r = cli("predict", "--speed-rpm", "800", "--json")
+    assert r.exit_code == 0, r.stderr
+    d = r.json()
+    assert "audible_threshold_dBA" in d["rattle_rule"]
+    for p in d["operating_points"]:
+        if p["rattle"]:
+            assert p["regime"] != "no_impact" and p["level_dBA"] >= 30.0

@@ -309,7 +309,7 @@ class ClutchConfig(_Section):
     _prefix: typing.ClassVar[str] = "clutch"
     stage1_stiffness_Nm_per_rad: float = param(10.0, doc="pre-damper stiffness k_c1 [N m/rad]", gt=0)
     stage2_stiffness_Nm_per_rad: float = param(1000.0, doc="main-stage stiffness k_c2 [N m/rad]", gt=0)
-    transition_angle_deg: float = param(3.0, doc="stage-1 travel phi_1 [deg]", gt=0, le=45)
+    transition_angle_deg: float = param(5.0, doc="stage-1 (pre-damper) travel phi_1 [deg]", gt=0, le=45)
     stage1_hysteresis_Nm: float = param(0.3, doc="stage-1 dry-friction hysteresis H_c1 [N m]", ge=0)
     stage2_hysteresis_Nm: float = param(8.0, doc="stage-2 dry-friction hysteresis H_c2 [N m]", ge=0)
     stage1_damping_Nm_s_per_rad: float = param(0.02, doc="stage-1 viscous damping c_c1 [N m s/rad]", ge=0)
@@ -363,7 +363,7 @@ class DrivelineConfig(_Section):
     """4-DOF driveline: flywheel, clutch hub, input shaft, input gear (REFERENCE §3)."""
 
     _prefix: typing.ClassVar[str] = "driveline"
-    flywheel_inertia_kg_m2: float = param(0.2, doc="flywheel + engine inertia I1 [kg m^2]", gt=0)
+    flywheel_inertia_kg_m2: float = param(0.25, doc="flywheel + engine inertia I1 [kg m^2]", gt=0)
     hub_inertia_kg_m2: float = param(0.004, doc="clutch hub / input shaft inertia I2 [kg m^2]", gt=0)
     shaft_stiffness_Nm_per_rad: float = param(5000.0, doc="input shaft stiffness k_s [N m/rad]", gt=0)
     shaft_damping_Nm_s_per_rad: float = param(0.2, doc="input shaft damping c_s [N m s/rad]", ge=0)
@@ -489,6 +489,11 @@ class PredictConfig(_Section):
         (700.0, 750.0, 800.0, 850.0, 900.0), doc="engine speeds of the operating points [rpm]", gt=0, le=10000
     )
     model: str = param("impact", doc="model used", choices=("impact", "driveline", "both"))
+    audible_threshold_dBA: float = param(
+        30.0,
+        doc="impacts whose predicted level stays below this [dB(A)] are reported but not called rattle",
+        ge=-50, le=140,
+    )
 
 
 @_dc

@@ -32,6 +32,7 @@ from .errors import ConfigError, DataFileError, ParameterError
 from .units import P_REF
 
 __all__ = [
+    "is_rattle",
     "MODELS",
     "ModelRun",
     "run_model",
@@ -917,6 +918,30 @@ def _map_power(gamma, eta, e, scale) -> float | None:
     return float(v * scale) if math.isfinite(v) else None
 
 
+def is_rattle(regime: str, impacts_per_s: float, level_dBA: float | None, threshold_dBA: float) -> bool:
+    """Rattle verdict of an operating point.
+
+    Rattle means the teeth separate and hit (regime not ``no_impact``, impacts counted) *and*
+    the predicted level reaches ``threshold_dBA`` (``predict.audible_threshold_dBA``): a
+    grazing orbit just above Gamma = 1 whose impacts carry next to no energy is reported
+    with its regime and impact rate but is not called rattle.
+
+    Parameters
+    ----------
+    regime : str
+        Regime label of the run.
+    impacts_per_s : float
+        Impact rate [1/s].
+    level_dBA : float or None
+        Predicted A-weighted level [dB(A)]; None without rattle power.
+    threshold_dBA : float
+        Audibility threshold [dB(A)].
+    """
+    if regime == "no_impact" or not impacts_per_s > 0:
+        return False
+    return level_dBA is not None and math.isfinite(level_dBA) and level_dBA >= threshold_dBA
+
+
 def predict_point(cfg, speed_rpm: float, model: str, calibration: Calibration, method: str = "simulate") -> OperatingPoint:
     """Predict one operating point (picklable, for parallel runs).
 
@@ -951,21 +976,25 @@ def predict_point(cfg, speed_rpm: float, model: str, calibration: Calibration, m
         p_w = pr * prm.power_scale_W
         regime = m.regime_at(prm.gamma, prm.eta, e) or "irregular"
         ips = m.impacts_per_cycle_at(prm.gamma, prm.eta, e) * prm.omega_rad_s / (2 * math.pi)
+        level = calibration.level_dBA(p_w)
         return OperatingPoint(
-            speed_rpm=float(speed_rpm), model=model, rattle=regime != "no_impact", regime=regime,
+            speed_rpm=float(speed_rpm), model=model,
+            rattle=is_rattle(regime, ips, level, cfg.predict.audible_threshold_dBA), regime=regime,
             C_M=_finite(prm.C_M), C_s=_finite(prm.C_s), gamma=_finite(prm.gamma), eta=_finite(prm.eta),
             restitution=e, impacts_per_s=float(ips), rattle_power_W=float(p_w),
-            level_dBA=calibration.level_dBA(p_w), rattle_power_map_W=float(p_w), method="map",
+            level_dBA=level, rattle_power_map_W=float(p_w), method="map",
         )
     if method != "simulate":
         raise ParameterError(f"--method {method!r} is not known: use simulate or map")
     run = run_model(cfg, model, speed_rpm=speed_rpm)
     mp = _map_power(run.gamma, run.eta, run.restitution, run.power_scale_W) if model == "impact" else None
+    level = calibration.level_dBA(run.rattle_power_W)
     return OperatingPoint(
-        speed_rpm=float(speed_rpm), model=model, rattle=run.regime != "no_impact" and run.impacts_per_s > 0,
+        speed_rpm=float(speed_rpm), model=model,
+        rattle=is_rattle(run.regime, run.impacts_per_s, level, cfg.predict.audible_threshold_dBA),
         regime=run.regime, C_M=run.C_M, C_s=run.C_s, gamma=run.gamma, eta=run.eta, restitution=run.restitution,
         impacts_per_s=run.impacts_per_s, rattle_power_W=run.rattle_power_W,
-        level_dBA=calibration.level_dBA(run.rattle_power_W), rattle_power_map_W=mp, method="simulate",
+        level_dBA=level, rattle_power_map_W=mp, method="simulate",
     )
 
 
@@ -976,6 +1005,7 @@ class PredictResult:
     points: tuple
     calibration: Calibration
     seeds: tuple = ()
+    audible_threshold_dBA: float = 30.0
 
     def monte_carlo(self) -> list[dict]:
         """Statistics per (speed, model) over the seeds of a Monte Carlo run ([] otherwise).
@@ -1009,6 +1039,10 @@ class PredictResult:
         d = {
             "operating_points": [p.to_dict() for p in self.points],
             "calibration": self.calibration.to_dict(),
+            "rattle_rule": (
+                "rattle = teeth separate and hit (regime not no_impact) and the predicted level "
+                f">= predict.audible_threshold_dBA = {self.audible_threshold_dBA:g} dB(A)"
+            ),
         }
         if len(self.seeds) > 1:
             d["monte_carlo"] = {"seeds": list(self.seeds), "statistics": self.monte_carlo()}
@@ -1064,11 +1098,14 @@ def predict(cfg, *, speeds_rpm=None, model: str | None = None, calibration: Cali
     if seeds is None or seeds == 1:
         cases = [(cfg, s, m, cal, method) for s in speeds for m in models]
         pts = sweep.run(predict_point, cases, n_jobs=n_jobs, scheduler=scheduler, progress=progress)
-        return PredictResult(points=tuple(pts), calibration=cal)
+        return PredictResult(points=tuple(pts), calibration=cal, audible_threshold_dBA=cfg.predict.audible_threshold_dBA)
     seed_list = _check_monte_carlo(cfg, models, method, seeds)
     cases = [(cfg, s, m, cal, method, sd) for s in speeds for m in models for sd in seed_list]
     pts = sweep.run(_predict_seeded, cases, n_jobs=n_jobs, scheduler=scheduler, progress=progress)
-    return PredictResult(points=tuple(pts), calibration=cal, seeds=tuple(seed_list))
+    return PredictResult(
+        points=tuple(pts), calibration=cal, seeds=tuple(seed_list),
+        audible_threshold_dBA=cfg.predict.audible_threshold_dBA,
+    )
 
 
 def _check_monte_carlo(cfg, models, method, seeds) -> list[int]:

@@ -319,6 +319,9 @@ def expected_level(events, path, *, t0_s: float | None = None, duration_s: float
                    restitution: float | None = None) -> dict:
     """Expected Leq of the rendered impacts, assuming incoherent pulses.
 
+    Exact for isolated impacts; chatter sequences (impacts closer than a mode's decay time)
+    add coherently and the rendered level may differ by a dB or two.
+
     For the modal path ``Leq = 10 log10(P_R sigma rho c / (2 pi R^2) / p0^2)`` (Z) plus the
     A-weighting correction of the pulse spectrum; for a measured path the energies of the
     force pulses through it. Only impacts inside ``[t0_s, t0_s + duration_s)`` count (default:

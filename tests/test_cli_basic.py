@@ -65,3 +65,12 @@ def test_atomic_write_leaves_no_temp_and_normal_permissions(tmp_path):
     register_input(target)
     with pytest.raises(DataFileError, match="is an input file"):
         atomic_write_text(target, "x")
+
+
+def test_impact_only_flags_are_refused_for_the_driveline(cli):
+    for flag in ("--gamma", "--cycles", "--transient-cycles"):
+        r = cli("simulate", "--model", "driveline", flag, "3")
+        assert r.exit_code == 2
+        assert r.stderr.strip() == f"error: {flag} applies to --model impact only"
+    r = cli("simulate", "--model", "bogus")
+    assert r.exit_code == 2 and "--model 'bogus'" in r.stderr

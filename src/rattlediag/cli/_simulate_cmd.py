@@ -40,7 +40,8 @@ def simulate_cmd(
             duration=duration, as_json=as_json, out=out,
         )
     elif model == "driveline":
-        for flag, v in (("--gamma", gamma), ("--eta", eta), ("--cm", cm), ("--cs", cs)):
+        for flag, v in (("--gamma", gamma), ("--eta", eta), ("--cm", cm), ("--cs", cs), ("--cycles", cycles),
+                        ("--transient-cycles", transient_cycles)):
             if v is not None:
                 raise ParameterError(f"{flag} applies to --model impact only")
         from ._simulate_driveline import run_driveline

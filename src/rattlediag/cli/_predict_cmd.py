@@ -19,9 +19,9 @@ def format_table(result) -> str:
     cols = [
         ("speed", "rpm", lambda p: _fmt(p.speed_rpm, ".0f")),
         ("model", "", lambda p: p.model),
-        ("C_M", "", lambda p: _fmt(p.C_M, ".3g")),
-        ("C_s", "", lambda p: _fmt(p.C_s, ".3g")),
-        ("Gamma", "", lambda p: _fmt(p.gamma, ".3g")),
+        ("C_M", "", lambda p: _fmt(p.C_M, ".4g")),
+        ("C_s", "", lambda p: _fmt(p.C_s, ".4g")),
+        ("Gamma", "", lambda p: _fmt(p.gamma, ".5g")),
         ("regime", "", lambda p: p.regime),
         ("impacts", "1/s", lambda p: _fmt(p.impacts_per_s, ".0f")),
         ("P_R", "W", lambda p: _fmt(p.rattle_power_W, ".2e") if p.rattle_power_W > 0 else "0"),

@@ -1,7 +1,8 @@
 """Benchmark of `rattlediag analyze`: speed on a 2-minute 16 kHz recording, memory for one hour at 48 kHz.
 
-Run:  .venv/bin/python benchmarks/bench_analyze.py            (both parts)
-      .venv/bin/python benchmarks/bench_analyze.py --no-hour  (speed only)
+Run:  .venv/bin/python benchmarks/bench_analyze.py              (both parts; the hour in a subprocess)
+      .venv/bin/python benchmarks/bench_analyze.py --no-hour    (speed only)
+      .venv/bin/python benchmarks/bench_analyze.py --hour-only  (memory only)
 
 Part 1 writes a 2-minute 16 kHz float WAV (idle with a slow speed drift, rattle, combustion
 noise), warms up the JIT on a short file, then times the whole analysis (display spectrogram,
@@ -131,11 +132,19 @@ def memory(folder: Path) -> None:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--no-hour", action="store_true", help="skip the one-hour memory part")
+    ap.add_argument("--hour-only", action="store_true", help="only the one-hour memory part (in this process)")
     args = ap.parse_args(argv)
     with tempfile.TemporaryDirectory() as d:
-        speed(Path(d))
-        if not args.no_hour:
+        if args.hour_only:
             memory(Path(d))
+            return 0
+        speed(Path(d))
+    if not args.no_hour:
+        # a fresh process, so that the resident-set figure is the analysis's own
+        import subprocess
+
+        sys.stdout.flush()
+        return subprocess.call([sys.executable, __file__, "--hour-only"])
     return 0
 
 

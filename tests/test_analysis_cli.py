@@ -190,3 +190,16 @@ def test_loudness_option_and_config_bandwidth(cli, idle_wav, tmp_path):
     assert ld["loudness_sone"] == pytest.approx(loudness_zwst(x[: int(2 * fs)], fs)[0], rel=1e-9)
     (tmp_path / "bad.toml").write_text("[analysis]\nvk_bandwidth_orders = -1\n")
     _one_error_line(cli("analyze", idle_wav, "--config", tmp_path / "bad.toml"), "analysis.vk_bandwidth_orders")
+
+
+@pytest.mark.parametrize("fmt,subtype,ext", [("FLAC", "PCM_24", "flac"), ("OGG", "VORBIS", "ogg")])
+def test_flac_and_ogg_any_rate_and_channels(cli, tmp_path, fmt, subtype, ext):
+    s = engine_signal(fs=22050.0, duration_s=3.0, rpm=820.0, seed=6)
+    x = np.stack([0.5 * s.p, s.p], axis=1) / np.max(np.abs(s.p)) * 0.5
+    p = tmp_path / f"two.{ext}"
+    sf.write(p, x, 22050, format=fmt, subtype=subtype)
+    r = cli("analyze", p, "--channel", "1", "--pa-per-unit", "2.0", "--json")
+    assert r.exit_code == 0, r.stderr
+    doc = r.json()
+    assert doc["sample_rate_Hz"] == 22050 and doc["channel"] == 1
+    assert doc["rpm"]["median"] == pytest.approx(820.0, rel=0.01)

@@ -6,6 +6,12 @@ import json
 
 import pytest
 
+RATTLE = """
+[[loose_gears]]
+name = "3rd"
+drag_torque_Nm = 0.01
+"""  # low drag: Gamma well above 1 at idle, audible rattle whatever the shipped defaults are
+
 NO_RATTLE = """
 [[loose_gears]]
 name = "3rd"
@@ -33,6 +39,8 @@ def rendered(tmp_path_factory):
 def test_rendered_rattle_is_found(cli, rendered, name):
     wav, side = rendered[name]
     assert side["impacts"] > 0
+    # precondition: the rattle is audible next to the engine noise (within 6 dB(A) of it)
+    assert side["rendered_rattle_level_dBA"] > side["engine_noise"]["level_dBA"] - 6.0
     r = cli("analyze", wav, "--json")
     assert r.exit_code == 0, r.stderr
     doc = r.json()

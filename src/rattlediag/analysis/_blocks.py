@@ -117,3 +117,27 @@ class Moments:
         """Peak over RMS (about zero); sqrt(2) for a sine."""
         ms = self.mean_square
         return self.peak / math.sqrt(ms) if ms > 0 else float("nan")
+
+
+class Buffer:
+    """An append-only 1-D array, preallocated to the expected length (grows by doubling if needed).
+
+    Collecting blocks this way avoids the transient copy of ``np.concatenate`` over a list of parts.
+    """
+
+    def __init__(self, n_expected: int, dtype=np.float32):
+        self._a = np.empty(max(int(n_expected), 16), dtype=dtype)
+        self.n = 0
+
+    def append(self, x: np.ndarray) -> None:
+        m = self.n + x.size
+        if m > self._a.size:
+            b = np.empty(max(m, 2 * self._a.size), dtype=self._a.dtype)
+            b[: self.n] = self._a[: self.n]
+            self._a = b
+        self._a[self.n : m] = x
+        self.n = m
+
+    def array(self) -> np.ndarray:
+        """The collected samples (a view; the buffer is not reused afterwards)."""
+        return self._a[: self.n]

@@ -10,16 +10,15 @@ at 4 kHz plus the score matrix of the speed tracker (see benchmarks/bench_analyz
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import AudioFormatError, ParameterError, RattleDiagWarning
+from ..errors import AudioFormatError, ParameterError
 from ..units import P_REF
 from . import rpm as rpm_mod
-from ._blocks import Decimator, Moments, StreamFilter, decimation_factor
+from ._blocks import Buffer, Decimator, Moments, StreamFilter, decimation_factor
 from .io import SignalSource, channel_index
 from .orders import OrderSpectrum, order_levels_vs_rpm, order_spectrum, strongest_orders, vold_kalman_amplitude
 from .rattle import RattleFeatures, RattleInputs, RattleVerdict, classify, rattle_features
@@ -283,11 +282,14 @@ def analyze_source(
     q_sub = 4 * q  # sub-band envelopes at about 1 kHz
     subenvf = [StreamFilter(butter(2, min(200.0, 0.4 * fs_low / 4), fs=fs, output="sos")) for _ in range(3)]
     sub_phase = 0
-    sub_parts: list[list[np.ndarray]] = [[], [], []]
+    n_sub = src.n_frames // q_sub + 2
+    sub_parts = [Buffer(n_sub) for _ in range(3)]
     ms_sum = {"A": 0.0, "low": 0.0, "band": 0.0, "high": 0.0}
     centre = math.sqrt(lo_hz * hi_hz)
     spec = _SpecAccumulator(fs, min(acfg.n_fft, 1 << 15), acfg.hop, src.n_frames, max_display_frames)
-    low_parts, env_parts, rpm_parts = [], [], []
+    n_low = src.n_frames // q + 2
+    low_parts, env_parts = Buffer(n_low), Buffer(n_low)
+    rpm_parts = Buffer(n_low if rch is not None else 0)
     n_loud = int(acfg.loudness_span_s * fs) if loudness else 0
     loud_parts: list[np.ndarray] = []
     clip_count = 0
@@ -324,20 +326,20 @@ def analyze_source(
         ms_sum["low"] += float(np.sum(pw[(f >= 20) & (f < 500)]))
         ms_sum["band"] += float(np.sum(pw[(f >= lo_hz) & (f < hi_hz)]))
         ms_sum["high"] += float(np.sum(pw[(f >= centre) & (f < hi_hz)]))
-        low_parts.append(dec(x).astype(np.float32))
+        low_parts.append(dec(x))
         b = bandf(x)
         bmom.update(b)
         for k, (sf_, sm) in enumerate(zip(subf, submom)):
             bk = sf_(x)
             sm.update(bk)
             ek = subenvf[k](bk * bk)
-            sub_parts[k].append(np.sqrt(np.maximum(ek[sub_phase::q_sub], 0.0)).astype(np.float32))
+            sub_parts[k].append(np.sqrt(np.maximum(ek[sub_phase::q_sub], 0.0)))
         sub_phase = (sub_phase - x.size) % q_sub
         e2 = envf(b * b)
-        env_parts.append(np.sqrt(np.maximum(e2[env_phase::q], 0.0)).astype(np.float32))
+        env_parts.append(np.sqrt(np.maximum(e2[env_phase::q], 0.0)))
         env_phase = (env_phase - x.size) % q
         if rdec is not None:
-            rpm_parts.append(rdec(blk[1]).astype(np.float32))
+            rpm_parts.append(rdec(blk[1]))
         if tacho is not None:
             tacho.update(blk[-1])
         spec.update(x)
@@ -362,10 +364,9 @@ def analyze_source(
     with np.errstate(divide="ignore"):
         level = float(10 * np.log10(ms_z / P_REF**2)) if ms_z > 0 else float("-inf")
         level_a = float(10 * np.log10(ms_sum["A"] / n_done / P_REF**2)) if ms_sum["A"] > 0 else float("-inf")
-    x_low = np.concatenate(low_parts)  # float32: a one-hour file at 4 kHz is 58 MB
-    del low_parts
-    env = np.concatenate(env_parts)
-    del env_parts
+    x_low = low_parts.array()  # float32: a one-hour file at 4 kHz is 58 MB
+    env = env_parts.array()
+    del low_parts, env_parts  # the views keep the buffers
     impuls = {
         "kurtosis": mom.kurtosis if not silent else None,
         "crest_factor": mom.crest_factor if not silent else None,
@@ -385,7 +386,7 @@ def analyze_source(
     if kind == "given":
         track = rpm_mod.rpm_constant(float(speed.rpm), dur)
     elif kind == "channel":
-        track = rpm_mod.rpm_from_channel(np.concatenate(rpm_parts), fs_low, float(speed.rpm_scale), channel=rch)
+        track = rpm_mod.rpm_from_channel(rpm_parts.array(), fs_low, float(speed.rpm_scale), channel=rch)
     elif kind == "tacho":
         track = tacho.track(float(speed.pulses_per_rev), channel=tch)
     elif kind == "csv":
@@ -409,13 +410,14 @@ def analyze_source(
                 amp = vold_kalman_amplitude(x_low, fs_low, th, o, step=8, bandwidth_orders=vk_bandwidth_orders,
                                             rpm=r_low)
                 vk_tracks[float(o)] = order_levels_vs_rpm(amp, r_low[::8][: amp.size])
+        del x_low  # not needed by the rattle stage: frees 4 bytes per sample at ~4 kHz
         m = min(env.size, th.size)
         inp = RattleInputs(env=env[:m], fs_env=fs_low, band_kurtosis=bmom.kurtosis, band_crest=bmom.crest_factor,
                            band_ms=ms_sum["band"] / n_done, low_ms=ms_sum["low"] / n_done,
                            high_ms=ms_sum["high"] / n_done, band_hz=(lo_hz, hi_hz),
                            subband_kurtosis=tuple(sm.kurtosis for sm in submom),
                            subband_ms=tuple(sm.mean_square for sm in submom),
-                           subband_env=tuple(np.concatenate(sp) for sp in sub_parts), fs_subband=fs / q_sub)
+                           subband_env=tuple(sp.array() for sp in sub_parts), fs_subband=fs / q_sub)
         features = rattle_features(inp, th[:m], r_low[:m], cylinders=cylinders, strokes=strokes)
         verdict = classify(features)
         impuls.update({

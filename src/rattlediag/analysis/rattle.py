@@ -185,19 +185,31 @@ def detect_impacts(env: np.ndarray, fs_env: float, firing_hz: np.ndarray | float
     """
     from scipy.signal import find_peaks
 
-    env = np.asarray(env, dtype=float)
+    env = np.asarray(env)
     if env.size < 3:
         return np.zeros(0, dtype=int)
-    floor = float(np.percentile(env, IMPACT_FLOOR_PERCENTILE))
+    sub = env[:: max(1, env.size // 2_000_000)]  # the percentile from at most ~2e6 samples
+    floor = float(np.percentile(sub, IMPACT_FLOOR_PERCENTILE))
     if not floor > 0:
         floor = float(np.max(env)) * 1e-6
         if not floor > 0:
             return np.zeros(0, dtype=int)
     f_fire = float(np.median(firing_hz))
     refr = max(3e-3, 0.125 / max(f_fire, 1e-3))
-    ld = 20.0 * np.log10(np.maximum(env, floor * 1e-3) / floor)
-    pk, _ = find_peaks(ld, height=IMPACT_MIN_RISE_DB, prominence=IMPACT_MIN_PROMINENCE_DB,
-                       distance=max(1, int(refr * fs_env)))
+    dist = max(1, int(refr * fs_env))
+    # prominence judged within +-1 firing period (the minima between impacts); long envelopes
+    # are processed in overlapping chunks of float64, which this window makes exact
+    wlen = 2 * max(int(fs_env / max(f_fire, 1e-3)), dist) + 1
+    chunk = max(1 << 21, 4 * wlen)
+    out = []
+    for a in range(0, env.size, chunk):
+        lo, hi = max(0, a - wlen), min(env.size, a + chunk + wlen)
+        ld = 20.0 * np.log10(np.maximum(np.asarray(env[lo:hi], dtype=float), floor * 1e-3) / floor)
+        pk, _ = find_peaks(ld, height=IMPACT_MIN_RISE_DB, prominence=IMPACT_MIN_PROMINENCE_DB, distance=dist,
+                           wlen=wlen)
+        pk = pk + lo
+        out.append(pk[(pk >= a) & (pk < min(env.size, a + chunk))])
+    pk = np.concatenate(out) if out else np.zeros(0, dtype=int)
     return pk
 
 
@@ -288,7 +300,7 @@ def rattle_features(
         Bins of the firing-cycle phase histogram.
     """
     fo = cylinders / (strokes / 2.0)
-    env = np.asarray(inp.env, dtype=float)
+    env = np.asarray(inp.env)
     dur = env.size / inp.fs_env
     f_fire = fo * float(np.median(rpm_env)) / 60.0 if np.size(rpm_env) else 1.0
     events = detect_impacts(env, inp.fs_env, f_fire)
@@ -301,7 +313,7 @@ def rattle_features(
         keep &= (excess_ev.min(axis=1) >= IMPACT_MIN_SUBBAND_DB) & (spread <= IMPACT_MAX_SPREAD_DB)
     pk = events[keep]
     n_fire = max(float(fo * (theta_env[-1] - theta_env[0]) / (2 * math.pi)), 1e-9) if env.size > 1 else 1e-9
-    m = float(np.mean(env)) if env.size else 0.0
+    m = float(np.mean(env, dtype=float)) if env.size else 0.0
     acc = 0j
     for a in range(0, env.size, 1 << 20):  # chunks: no complex copy of a long envelope
         acc += complex(np.sum(env[a : a + (1 << 20)] * np.exp(-1j * fo * theta_env[a : a + (1 << 20)])))

@@ -48,7 +48,22 @@ def frames(x: np.ndarray, n_win: int, hop: int) -> np.ndarray:
 def stft_power(
     x: np.ndarray, fs: float, *, n_win: int, hop: int, n_fft: int | None = None, chunk: int = 256
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Power spectrum per frame, Hann window, scaled to [unit^2] per bin (a sine of amplitude A gives A^2/2 summed over its main lobe ... approx at the peak bin).
+    """Power spectrum per frame (Hann window), computed in chunks of frames.
+
+    Parameters
+    ----------
+    x : ndarray, shape (n,)
+        Signal [unit].
+    fs : float
+        Sample rate [Hz].
+    n_win : int
+        Frame (window) length [samples].
+    hop : int
+        Hop between frames [samples].
+    n_fft : int, optional
+        FFT length (zero padding), default ``n_win``.
+    chunk : int
+        Frames transformed at once.
 
     Returns
     -------

@@ -389,7 +389,12 @@ def order_levels_vs_rpm(amplitude: np.ndarray, rpm: np.ndarray, *, bin_rpm: floa
     rpm_centres : ndarray
     level_db : ndarray
     """
-    b = np.floor(np.asarray(rpm) / bin_rpm).astype(int)
-    ub, inv = np.unique(b, return_inverse=True)
-    ms = np.bincount(inv, weights=np.asarray(amplitude) ** 2 / 2.0) / np.bincount(inv)
+    b = np.floor(np.asarray(rpm, dtype=float) / bin_rpm).astype(np.int64)
+    b0 = int(b.min())
+    b -= b0
+    cnt = np.bincount(b)
+    ms = np.bincount(b, weights=np.asarray(amplitude, dtype=float) ** 2 / 2.0)
+    used = cnt > 0
+    ub = np.flatnonzero(used) + b0
+    ms = ms[used] / cnt[used]
     return (ub + 0.5) * bin_rpm, 10 * np.log10(np.maximum(ms, 1e-30) / P_REF**2)

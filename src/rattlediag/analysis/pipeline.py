@@ -408,7 +408,7 @@ def analyze_source(
             strongest = strongest_orders(ospec, max_order=max(16.0, 4 * fo))
             for o in orders_vk or (fo, 2 * fo):
                 amp = vold_kalman_amplitude(x_low, fs_low, th, o, step=8, bandwidth_orders=vk_bandwidth_orders,
-                                            rpm=r_low)
+                                            rpm=r_low, segment_s=60.0)
                 vk_tracks[float(o)] = order_levels_vs_rpm(amp, r_low[::8][: amp.size])
         del x_low  # not needed by the rattle stage: frees 4 bytes per sample at ~4 kHz
         m = min(env.size, th.size)

@@ -94,7 +94,7 @@ def crank_angle(track: RpmTrack, t_s: np.ndarray) -> np.ndarray:
     return th
 
 
-def crank_angle_uniform(track: RpmTrack, n: int, fs: float, *, chunk: int = 1 << 20) -> tuple[np.ndarray, np.ndarray]:
+def crank_angle_uniform(track: RpmTrack, n: int, fs: float, *, chunk: int = 1 << 18) -> tuple[np.ndarray, np.ndarray]:
     """Crank angle [rad] and speed [rpm] at the samples ``k / fs`` (k = 0..n-1), computed in chunks.
 
     Returns

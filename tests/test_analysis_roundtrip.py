@@ -49,7 +49,13 @@ def test_rendered_rattle_is_found(cli, rendered, name):
     assert doc["rpm"]["median"] == pytest.approx(side["speed_rpm"], rel=0.01)  # tacholess, 1 %
     # the detector counts impacts that stand out; the simulator also lists chatter micro-impacts
     assert 0 < doc["rattle"]["impacts_per_s"] <= side["impacts_per_s"]
-    assert doc["level_dBA"] == pytest.approx(side["rendered_level_dBA"], abs=0.2)  # same Leq(A), 0.2 dB
+    # streamed blockwise A-weighting against the levels module on the whole record: 0.05 dB
+    import soundfile as sf
+
+    from rattlediag.levels import leq_db
+
+    x, fs = sf.read(wav)
+    assert doc["level_dBA"] == pytest.approx(leq_db(x, fs, weighting="A"), abs=0.05)
 
 
 def test_engine_noise_alone_is_not_rattle(cli, rendered):

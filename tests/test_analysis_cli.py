@@ -71,6 +71,17 @@ def test_rpm_channel_and_tacho_channel(cli, tmp_path):
     del t
 
 
+def test_vold_kalman_order_levels_csv_in_hz_bandwidth(cli, idle_wav, tmp_path):
+    import csv
+
+    r = cli("analyze", idle_wav, "--orders", "2,4", "--vk-bandwidth-hz", "3", "--out", tmp_path / "o", "--json")
+    assert r.exit_code == 0, r.stderr
+    rows = list(csv.DictReader(open(tmp_path / "o" / "order_2_levels.csv")))
+    lv = [float(x["level_dB"]) for x in rows]
+    # generator default: order 2 of 0.2 Pa amplitude at 780 rpm -> 20 log10(0.2/sqrt2/20e-6) = 76.99 dB
+    assert max(lv) == pytest.approx(76.99, abs=0.5)
+
+
 def test_out_dir_artefacts(cli, idle_wav, tmp_path):
     out = tmp_path / "o"
     r = cli("analyze", idle_wav, "--out", out, "--a-weighted")
@@ -149,7 +160,9 @@ def test_rpm_channel_that_is_not_an_rpm_exit_2(cli, tmp_path):
     (("--rpm", "-5"), "--rpm=-5"),
     (("--pa-per-unit", "0"), "--pa-per-unit=0"),
     (("--orders", "2,x"), "--orders"),
-], ids=["two-sources", "no-scale", "strokes", "negative-rpm", "pa-per-unit", "orders"])
+    (("--vk-bandwidth", "0.2", "--vk-bandwidth-hz", "2"), "not both"),
+    (("--vk-bandwidth-hz", "0"), "--vk-bandwidth-hz=0"),
+], ids=["two-sources", "no-scale", "strokes", "negative-rpm", "pa-per-unit", "orders", "two-bandwidths", "bw-hz"])
 def test_bad_options_exit_2(cli, idle_wav, args, needle):
     _one_error_line(cli("analyze", idle_wav, *args), needle)
 

@@ -195,6 +195,7 @@ def analyze_source(
     weighting: str = "Z",
     orders_vk: tuple[float, ...] | None = None,
     vk_bandwidth_orders: float | None = None,
+    vk_bandwidth_hz: float | None = None,
     loudness: bool = False,
     block_frames: int = 1 << 17,
     max_display_frames: int = 1200,
@@ -223,6 +224,8 @@ def analyze_source(
         (default: the firing order and its double).
     vk_bandwidth_orders : float, optional
         Vold-Kalman bandwidth [orders] (default ``acfg.vk_bandwidth_orders``).
+    vk_bandwidth_hz : float, optional
+        Constant Vold-Kalman bandwidth [Hz] instead of ``vk_bandwidth_orders``.
     loudness : bool
         Also compute the ISO 532-1 stationary loudness [sone] of the first
         ``acfg.loudness_span_s`` seconds (:func:`rattlediag.levels.loudness_zwst`; slow).
@@ -407,8 +410,9 @@ def analyze_source(
             ospec = order_spectrum(x_low, fs_low, th, r_low, max_order=max(24.0, 4 * fo))
             strongest = strongest_orders(ospec, max_order=max(16.0, 4 * fo))
             for o in orders_vk or (fo, 2 * fo):
-                amp = vold_kalman_amplitude(x_low, fs_low, th, o, step=8, bandwidth_orders=vk_bandwidth_orders,
-                                            rpm=r_low, segment_s=60.0)
+                bw = ({"bandwidth_hz": vk_bandwidth_hz} if vk_bandwidth_hz is not None
+                      else {"bandwidth_orders": vk_bandwidth_orders, "rpm": r_low})
+                amp = vold_kalman_amplitude(x_low, fs_low, th, o, step=8, segment_s=60.0, **bw)
                 vk_tracks[float(o)] = order_levels_vs_rpm(amp, r_low[::8][: amp.size])
         del x_low  # not needed by the rattle stage: frees 4 bytes per sample at ~4 kHz
         m = min(env.size, th.size)

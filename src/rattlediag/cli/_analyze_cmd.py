@@ -28,6 +28,8 @@ def analyze_cmd(
         None, "--orders", help="Orders extracted by the Vold-Kalman filter, e.g. '2,4' (default: firing order and double)."),
     vk_bandwidth: Optional[float] = typer.Option(
         None, "--vk-bandwidth", help="Vold-Kalman bandwidth [orders] (default: analysis.vk_bandwidth_orders, 0.25)."),
+    vk_bandwidth_hz: Optional[float] = typer.Option(
+        None, "--vk-bandwidth-hz", help="Constant Vold-Kalman bandwidth [Hz] instead of --vk-bandwidth [orders]."),
     loudness: bool = typer.Option(
         False, "--loudness", help="Add the ISO 532-1 loudness [sone] of the first analysis.loudness_span_s seconds (slower)."),
     a_weighted: bool = typer.Option(False, "--a-weighted", help="A-weight the spectrogram plots."),
@@ -53,6 +55,10 @@ def analyze_cmd(
         raise ParameterError(f"--strokes={strokes} must be 4 or 2")
     if not 1 <= cylinders <= 24:
         raise ParameterError(f"--cylinders={cylinders} must be in 1..24")
+    if vk_bandwidth is not None and vk_bandwidth_hz is not None:
+        raise ParameterError("give --vk-bandwidth [orders] or --vk-bandwidth-hz, not both")
+    if vk_bandwidth_hz is not None and not vk_bandwidth_hz > 0:
+        raise ParameterError(f"--vk-bandwidth-hz={vk_bandwidth_hz:g} must be > 0 [Hz]")
     if vk_bandwidth is not None and not vk_bandwidth > 0:
         raise ParameterError(f"--vk-bandwidth={vk_bandwidth:g} must be > 0 [orders]")
     vk_orders = None
@@ -79,7 +85,8 @@ def analyze_cmd(
         src = open_signal(file, sample_rate=sample_rate)
         res = analyze_source(src, channel=channel, pa_per_unit=pa_per_unit, speed=speed, cylinders=cylinders,
                              strokes=strokes, acfg=cfg.analysis, weighting="A" if a_weighted else "Z",
-                             orders_vk=vk_orders, vk_bandwidth_orders=vk_bandwidth, loudness=loudness)
+                             orders_vk=vk_orders, vk_bandwidth_orders=vk_bandwidth, vk_bandwidth_hz=vk_bandwidth_hz,
+                             loudness=loudness)
     doc = res.to_dict()
     doc["warnings"] = doc["warnings"] + [str(w.message) for w in caught if issubclass(w.category, RattleDiagWarning)]
     if folder is not None:

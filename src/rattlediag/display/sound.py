@@ -36,15 +36,26 @@ def plot_level_vs_speed(result, *, axes=None):
         _, axes = new_figure(2, 1, figsize=(8.0, 6.0), sharex=True, height_ratios=(3, 1))
     ax_l, ax_r = axes
     regimes = list(_REGIME_COLOURS)
+    threshold = getattr(result, "audible_threshold_dBA", None)
+    floor = -np.inf if threshold is None else threshold - 10.0
     for model, marker in (("impact", "o"), ("driveline", "s")):
         pts = [p for p in result.points if p.model == model]
         if not pts:
             continue
         s = np.array([p.speed_rpm for p in pts])
         lv = np.array([np.nan if p.level_dBA is None else p.level_dBA for p in pts])
-        ax_l.plot(s, lv, marker=marker, label=f"{model} model")
+        line, = ax_l.plot(s, lv, marker=marker, label=f"{model} model")
+        # points below the audibility threshold (grazing impacts) sit on the floor, open markers
+        quiet = np.isfinite(lv) & (lv < floor)
+        if np.any(quiet):
+            ax_l.plot(s[quiet], np.full(quiet.sum(), floor), linestyle="none", marker="v",
+                      markerfacecolor="none", color=line.get_color())
         ax_r.scatter(s, [regimes.index(p.regime) for p in pts], marker=marker,
                      c=[_REGIME_COLOURS[p.regime] for p in pts], edgecolors="k", s=50, label=model)
+    if threshold is not None:
+        ax_l.axhline(threshold, color="0.5", linestyle=":", label=f"audible threshold {threshold:g} dB(A)")
+        lo, hi = ax_l.get_ylim()
+        ax_l.set_ylim(max(lo, floor - 3.0), max(hi, threshold + 10.0))
     ax_l.set_ylabel("predicted level [dB(A) re 20 µPa]")
     ax_l.set_title(f"Rattle level ({result.calibration.source} calibration)")
     ax_l.grid(True, alpha=0.3)

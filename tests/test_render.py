@@ -38,11 +38,15 @@ def test_rattle_only_render_agrees_with_predict(cli, tmp_path):
 
 def test_sidecar_expectation_matches_render_for_isolated_impacts(cli, tmp_path):
     # the sidecar's expectation sums the pulse energies incoherently: exact when the impacts
-    # are isolated (700 rpm: double-sided, ~185 impacts/s, each ring-down decays before the
-    # next); chatter sequences (impacts ~1 ms apart at 800-850 rpm) overlap coherently and
-    # can differ by about 1.5 dB, which the 2 dB predict-vs-render bound above covers.
+    # are isolated (700 rpm with 0.015 N m drag: Gamma_eff 4.8, double-sided, ~140 impacts/s,
+    # each ring-down decays before the next); chatter sequences (impacts ~1 ms apart) overlap
+    # coherently and can differ by about 1.5 dB, which the 2 dB predict-vs-render bound above
+    # covers.  (The default drag gives Gamma_eff 3.6 at 700 rpm since the equivalent driveline
+    # carries the clutch friction: irregular, with chatter.)
+    cfg = tmp_path / "isolated.toml"
+    cfg.write_text('[[loose_gears]]\nname = "3rd"\ndrag_torque_Nm = 0.015\n')
     wav = tmp_path / "rattle700.wav"
-    r = cli("render", "-o", wav, "--no-engine-noise", "--duration", "4", "--speed-rpm", "700")
+    r = cli("render", cfg, "-o", wav, "--no-engine-noise", "--duration", "4", "--speed-rpm", "700")
     assert r.exit_code == 0, r.stderr
     p, fs = sf.read(wav, dtype="float64")
     measured = levels.leq_db(p, fs, weighting="A")

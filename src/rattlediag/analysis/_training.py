@@ -64,6 +64,10 @@ def render_case(seed: int, *, fs: float = 16000.0, duration_s: float = 4.0, ratt
     if rattle is None:
         rattle = bool(rng.random() < 0.5)
     cfg = config.default()
+    # pinned, so the case distribution does not follow later changes of the shipped defaults
+    # (the values the model was trained with; the impact model's driver scales with 1/I1)
+    cfg = config.replace(cfg, "driveline.flywheel_inertia_kg_m2", 0.2)
+    cfg = config.replace(cfg, "clutch.transition_angle_deg", 3.0)
     drag = float(rng.uniform(0.005, 0.06)) if rattle else 5.0
     cfg = config.replace(cfg, "loose_gears.0.drag_torque_Nm", drag)
     cfg = config.replace(cfg, "loose_gears.0.restitution", float(rng.uniform(0.3, 0.8)))

@@ -406,15 +406,7 @@ def analyze_source(
     vk_tracks: dict = {}
     if track is not None and not silent:
         th, r_low = rpm_mod.crank_angle_uniform(track, x_low.size, fs_low)
-        if th[-1] > 2 * math.pi * 2:
-            ospec = order_spectrum(x_low, fs_low, th, r_low, max_order=max(24.0, 4 * fo))
-            strongest = strongest_orders(ospec, max_order=max(16.0, 4 * fo))
-            for o in orders_vk or (fo, 2 * fo):
-                bw = ({"bandwidth_hz": vk_bandwidth_hz} if vk_bandwidth_hz is not None
-                      else {"bandwidth_orders": vk_bandwidth_orders, "rpm": r_low})
-                amp = vold_kalman_amplitude(x_low, fs_low, th, o, step=8, segment_s=60.0, **bw)
-                vk_tracks[float(o)] = order_levels_vs_rpm(amp, r_low[::8][: amp.size])
-        del x_low  # not needed by the rattle stage: frees 4 bytes per sample at ~4 kHz
+        # rattle first, so that the envelopes can be freed before the order analysis (long files)
         m = min(env.size, th.size)
         inp = RattleInputs(env=env[:m], fs_env=fs_low, band_kurtosis=bmom.kurtosis, band_crest=bmom.crest_factor,
                            band_ms=ms_sum["band"] / n_done, low_ms=ms_sum["low"] / n_done,
@@ -423,6 +415,7 @@ def analyze_source(
                            subband_ms=tuple(sm.mean_square for sm in submom),
                            subband_env=tuple(sp.array() for sp in sub_parts), fs_subband=fs / q_sub)
         features = rattle_features(inp, th[:m], r_low[:m], cylinders=cylinders, strokes=strokes)
+        del inp, env, sub_parts
         verdict = classify(features)
         impuls.update({
             "envelope_modulation_firing": features.envelope_modulation,
@@ -430,6 +423,15 @@ def analyze_source(
             "upper_band_fraction_dB": features.upper_band_fraction_dB,
             "phase_locking": features.phase_locking,
         })
+        if th[-1] > 2 * math.pi * 2:
+            ospec = order_spectrum(x_low, fs_low, th, r_low, max_order=max(24.0, 4 * fo))
+            strongest = strongest_orders(ospec, max_order=max(16.0, 4 * fo))
+            for o in orders_vk or (fo, 2 * fo):
+                bw = ({"bandwidth_hz": vk_bandwidth_hz} if vk_bandwidth_hz is not None
+                      else {"bandwidth_orders": vk_bandwidth_orders, "rpm": r_low})
+                amp = vold_kalman_amplitude(x_low, fs_low, th, o, step=8, segment_s=60.0, **bw)
+                vk_tracks[float(o)] = order_levels_vs_rpm(amp, r_low[::8][: amp.size])
+        del x_low, th, r_low
     return AnalysisResult(
         file=str(src.path), sample_rate_Hz=fs, duration_s=dur, channel=ch, level_dB=level, level_dBA=level_a,
         track=track, order_spec=ospec, orders=strongest, impulsiveness=impuls, features=features, verdict=verdict,

@@ -108,24 +108,43 @@ def _write_hour(path: Path, fs: int = 48000, duration_s: float = 3600.0, block_s
             out.write((x / 2).astype(np.float32))
 
 
-def memory(folder: Path) -> None:
+def _peak_rss_mb() -> float:
+    """High-water resident set of this process [MB]: VmHWM (Linux; fresh after exec), else ru_maxrss."""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return float(line.split()[1]) / 1024
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def memory(folder: Path, *, trace: bool = True) -> None:
     f = folder / "one_hour.wav"
     t0 = time.perf_counter()
     _write_hour(f)
     t_write = time.perf_counter() - t0
-    rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    tracemalloc.start()
+    rss0 = _peak_rss_mb()
+    if trace:
+        tracemalloc.start()
     t0 = time.perf_counter()
     res = _analyze(f)
     t_an = time.perf_counter() - t0
-    _cur, peak = tracemalloc.get_traced_memory()
-    tracemalloc.stop()
-    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    print("== one hour at 48 kHz (PCM_16 WAV, %.0f MB on disk, written in %.0f s) ==" % (f.stat().st_size / 1e6, t_write))
-    print(f"analysis time                {t_an:8.1f} s   {3600 / t_an:7.1f} x real time")
-    print(f"peak traced allocations      {peak / 1e6:8.1f} MB  (target <= 500 MB; the whole signal as float64 "
-          f"would be {3600 * 48000 * 8 / 1e6:.0f} MB)")
-    print(f"max resident set size        {rss:8.1f} MB  (before the analysis: {rss0:.1f} MB)")
+    rss = _peak_rss_mb()
+    if trace:
+        _cur, peak = tracemalloc.get_traced_memory()
+        tracemalloc.stop()
+        print("== one hour at 48 kHz (PCM_16 WAV, %.0f MB on disk, written in %.0f s), tracemalloc on =="
+              % (f.stat().st_size / 1e6, t_write))
+        print(f"analysis time                {t_an:8.1f} s   {3600 / t_an:7.1f} x real time")
+        print(f"peak traced allocations      {peak / 1e6:8.1f} MB  (target about 500 MB; the whole signal as "
+              f"float64 would be {3600 * 48000 * 8 / 1e6:.0f} MB)")
+        print(f"peak resident set (VmHWM)    {rss:8.1f} MB  (includes tracemalloc's own bookkeeping)")
+    else:
+        print("== the same, tracemalloc off ==")
+        print(f"analysis time                {t_an:8.1f} s   {3600 / t_an:7.1f} x real time")
+        print(f"peak resident set (VmHWM)    {rss:8.1f} MB  (before the analysis: {rss0:.1f} MB: interpreter, "
+              "numpy, scipy, numba, the file writer)")
     print(f"  result: rpm median {res.track.summary()['median']:.1f}, duration {res.duration_s:.0f} s")
 
 
@@ -133,18 +152,20 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--no-hour", action="store_true", help="skip the one-hour memory part")
     ap.add_argument("--hour-only", action="store_true", help="only the one-hour memory part (in this process)")
+    ap.add_argument("--no-trace", action="store_true", help="with --hour-only: without tracemalloc (clean RSS)")
     args = ap.parse_args(argv)
     with tempfile.TemporaryDirectory() as d:
         if args.hour_only:
-            memory(Path(d))
+            memory(Path(d), trace=not args.no_trace)
             return 0
         speed(Path(d))
     if not args.no_hour:
-        # a fresh process, so that the resident-set figure is the analysis's own
+        # fresh processes, so that the resident-set figures are the analysis's own
         import subprocess
 
         sys.stdout.flush()
-        return subprocess.call([sys.executable, __file__, "--hour-only"])
+        rc = subprocess.call([sys.executable, __file__, "--hour-only"])
+        return rc or subprocess.call([sys.executable, __file__, "--hour-only", "--no-trace"])
     return 0
 
 

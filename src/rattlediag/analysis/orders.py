@@ -104,8 +104,8 @@ def order_spectrum(
         Sample rate [Hz].
     theta : ndarray, shape (n,)
         Crank angle per sample [rad], increasing.
-    rpm : ndarray, shape (n,)
-        Speed per sample [rpm] (for the map's rpm axis).
+    rpm : ndarray, shape (n,), or RpmOnSamples
+        Speed per sample [rpm] (for the map's rpm axis); anything sliceable with ``min()``.
     revs_per_segment : int
         Revolutions per FFT segment (order resolution 1/revs_per_segment); segments overlap by half.
     max_order : float
@@ -120,7 +120,7 @@ def order_spectrum(
         Hann window, amplitude-corrected.  Orders above ``fs/2`` at a segment's speed are set to 0.
     """
     theta = np.asarray(theta, dtype=float)
-    rmin = float(np.min(rpm))
+    rmin = float(rpm.min()) if hasattr(rpm, "min") else float(np.min(rpm))
     if samples_per_rev is None:
         need = max(2 * max_order, fs * 60.0 / max(rmin, 1e-6))
         samples_per_rev = int(min(4096, 1 << int(math.ceil(math.log2(need)))))
@@ -316,7 +316,7 @@ def _vk_setup(x, fs, bandwidth_hz, bandwidth_orders, rpm, segment_s):
         def bw_of(a, b):
             return bandwidth_orders * np.asarray(rpm[a:b], dtype=float) / 60.0
 
-        bw_min = bandwidth_orders * float(np.min(rpm)) / 60.0
+        bw_min = bandwidth_orders * (float(rpm.min()) if hasattr(rpm, "min") else float(np.min(rpm))) / 60.0
     else:
         if not bandwidth_hz > 0:
             raise ParameterError(f"bandwidth_hz={bandwidth_hz} must be > 0 [Hz]")

@@ -405,7 +405,8 @@ def analyze_source(
     strongest: list = []
     vk_tracks: dict = {}
     if track is not None and not silent:
-        th, r_low = rpm_mod.crank_angle_uniform(track, x_low.size, fs_low)
+        th, _ = rpm_mod.crank_angle_uniform(track, x_low.size, fs_low, with_rpm=False)
+        r_low = rpm_mod.RpmOnSamples(track, x_low.size, fs_low)  # speed per sample, on demand
         # rattle first, so that the envelopes can be freed before the order analysis (long files)
         m = min(env.size, th.size)
         inp = RattleInputs(env=env[:m], fs_env=fs_low, band_kurtosis=bmom.kurtosis, band_crest=bmom.crest_factor,
@@ -414,7 +415,7 @@ def analyze_source(
                            subband_kurtosis=tuple(sm.kurtosis for sm in submom),
                            subband_ms=tuple(sm.mean_square for sm in submom),
                            subband_env=tuple(sp.array() for sp in sub_parts), fs_subband=fs / q_sub)
-        features = rattle_features(inp, th[:m], r_low[:m], cylinders=cylinders, strokes=strokes)
+        features = rattle_features(inp, th[:m], r_low[0:m:64], cylinders=cylinders, strokes=strokes)
         del inp, env, sub_parts
         verdict = classify(features)
         impuls.update({

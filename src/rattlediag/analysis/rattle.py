@@ -292,8 +292,9 @@ def rattle_features(
         Band envelope and band statistics.
     theta_env : ndarray, shape (m,)
         Crank angle at the envelope samples [rad].
-    rpm_env : ndarray, shape (m,)
-        Speed at the envelope samples [rpm].
+    rpm_env : ndarray
+        Speed at (a regular subset of) the envelope samples [rpm]; its median sets the
+        firing frequency of the refractory time.
     cylinders, strokes : int
         Engine layout.
     n_bins : int

@@ -30,6 +30,7 @@ __all__ = [
     "rpm_from_csv",
     "crank_angle",
     "crank_angle_uniform",
+    "RpmOnSamples",
 ]
 
 
@@ -94,24 +95,27 @@ def crank_angle(track: RpmTrack, t_s: np.ndarray) -> np.ndarray:
     return th
 
 
-def crank_angle_uniform(track: RpmTrack, n: int, fs: float, *, chunk: int = 1 << 18) -> tuple[np.ndarray, np.ndarray]:
+def crank_angle_uniform(
+    track: RpmTrack, n: int, fs: float, *, chunk: int = 1 << 18, with_rpm: bool = True
+) -> tuple[np.ndarray, np.ndarray | None]:
     """Crank angle [rad] and speed [rpm] at the samples ``k / fs`` (k = 0..n-1), computed in chunks.
 
     Returns
     -------
     theta : ndarray of float64, shape (n,)
         ``2 pi / 60 * integral of rpm dt`` (trapezoidal), 0 at t = 0.
-    rpm : ndarray of float32, shape (n,)
+    rpm : ndarray of float32, shape (n,), or None when ``with_rpm`` is False
     """
     th = np.empty(n)
-    rp = np.empty(n, dtype=np.float32)
+    rp = np.empty(n, dtype=np.float32) if with_rpm else None
     carry = 0.0
     prev_w = None
     dt = 1.0 / fs
     for a in range(0, n, chunk):
         t = np.arange(a, min(n, a + chunk)) * dt
         r = track.at(t)
-        rp[a : a + t.size] = r
+        if rp is not None:
+            rp[a : a + t.size] = r
         w = r * (2.0 * math.pi / 60.0)
         inc = np.empty_like(w)
         inc[0] = 0.0 if prev_w is None else 0.5 * (prev_w + w[0]) * dt
@@ -121,6 +125,36 @@ def crank_angle_uniform(track: RpmTrack, n: int, fs: float, *, chunk: int = 1 <<
         carry = float(c[-1])
         prev_w = float(w[-1])
     return th, rp
+
+
+class RpmOnSamples:
+    """The speed of a track at the samples ``k / fs`` (k = 0..n-1), evaluated on demand.
+
+    Behaves like a read-only 1-D array for slicing (``r[a:b]``, ``r[::8]``), ``len`` and
+    ``min()``/``max()``, without holding n values (4 bytes per sample saved on long files).
+    """
+
+    def __init__(self, track: RpmTrack, n: int, fs: float):
+        self.track, self.n, self.fs = track, int(n), float(fs)
+
+    def __len__(self) -> int:
+        return self.n
+
+    @property
+    def size(self) -> int:
+        return self.n
+
+    def __getitem__(self, sl: slice) -> np.ndarray:
+        if not isinstance(sl, slice):
+            raise TypeError("RpmOnSamples supports slices only")
+        a, b, step = sl.indices(self.n)
+        return self.track.at(np.arange(a, b, step) / self.fs)
+
+    def min(self) -> float:
+        return float(np.min(self.track.rpm))  # linear interpolation: extremes are at the knots
+
+    def max(self) -> float:
+        return float(np.max(self.track.rpm))
 
 
 # --------------------------------------------------------------------------- #

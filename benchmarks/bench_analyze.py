@@ -124,6 +124,12 @@ def memory(folder: Path, *, trace: bool = True) -> None:
     t0 = time.perf_counter()
     _write_hour(f)
     t_write = time.perf_counter() - t0
+    from rattlediag.analysis.io import write_wav
+    from rattlediag.analysis.synth import engine_signal
+
+    warm = folder / "warm_hour.wav"
+    write_wav(warm, engine_signal(fs=48000.0, duration_s=3.0, rpm=800.0, seed=0).p, 48000.0)
+    _analyze(warm)  # libraries and JIT loaded before the baseline is read
     rss0 = _peak_rss_mb()
     if trace:
         tracemalloc.start()
@@ -143,8 +149,8 @@ def memory(folder: Path, *, trace: bool = True) -> None:
     else:
         print("== the same, tracemalloc off ==")
         print(f"analysis time                {t_an:8.1f} s   {3600 / t_an:7.1f} x real time")
-        print(f"peak resident set (VmHWM)    {rss:8.1f} MB  (before the analysis: {rss0:.1f} MB: interpreter, "
-              "numpy, scipy, numba, the file writer)")
+        print(f"peak resident set (VmHWM)    {rss:8.1f} MB  (before: {rss0:.1f} MB = interpreter, libraries, "
+              f"JIT, a 3 s warm-up; so {rss - rss0:.0f} MB for the hour)")
     print(f"  result: rpm median {res.track.summary()['median']:.1f}, duration {res.duration_s:.0f} s")
 
 

@@ -93,3 +93,12 @@ def test_detected_impacts_match_true_times():
 def test_severity_mapping_is_monotone_and_bounded():
     vals = [severity_from_prominence(p, -10.0) for p in np.linspace(0, 60, 61)]
     assert vals == sorted(vals) and min(vals) == 1 and max(vals) == 10
+
+
+def test_rayleigh_p_value_limits():
+    from rattlediag.analysis.rattle import _rayleigh_p
+
+    assert _rayleigh_p(100, 1.0) < 1e-40  # perfectly locked
+    assert _rayleigh_p(100, 0.0) == pytest.approx(1.0, abs=1e-9)  # uniform phases
+    # large-n limit: p -> exp(-n r^2)
+    assert _rayleigh_p(10000, 0.02) == pytest.approx(np.exp(-10000 * 0.02**2), rel=0.01)

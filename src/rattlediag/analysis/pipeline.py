@@ -418,11 +418,17 @@ def analyze_source(
         features = rattle_features(inp, th[:m], r_low[0:m:64], cylinders=cylinders, strokes=strokes)
         del inp, env, sub_parts
         verdict = classify(features)
+        if verdict.detected and features.phase_locking_p > 0.05:
+            warn.append(
+                f"rattle detected, but the impacts are not locked to the firing (Rayleigh p = "
+                f"{features.phase_locking_p:.2g}): irregular rattle, or another impulsive source"
+            )
         impuls.update({
             "envelope_modulation_firing": features.envelope_modulation,
             "band_to_low_dB": features.band_to_low_dB,
             "upper_band_fraction_dB": features.upper_band_fraction_dB,
             "phase_locking": features.phase_locking,
+            "phase_locking_p": features.phase_locking_p,
         })
         if th[-1] > 2 * math.pi * 2:
             ospec = order_spectrum(x_low, fs_low, th, r_low, max_order=max(24.0, 4 * fo))

@@ -112,6 +112,11 @@ class RattleFeatures:
         Detected impacts per engine cycle (720 deg four-stroke, 360 deg two-stroke).
     n_impacts : int
         Detected impacts.
+    phase_locking_p : float
+        Rayleigh-test p-value of the impact phases (small: locked to the firing), with Zar's
+        correction ``p = exp(sqrt(1 + 4n + 4(n^2 - (nR)^2)) - (1 + 2n))``.  Not a classifier
+        input (the simulator's irregular rattle is not locked either); reported, and a
+        warning is raised when detected rattle is not locked.
     phase_hist_deg : tuple of float
         Bin centres of the firing-cycle phase histogram [deg].
     phase_hist : tuple of int
@@ -134,6 +139,7 @@ class RattleFeatures:
     impacts_per_s: float
     impacts_per_cycle: float
     n_impacts: int
+    phase_locking_p: float
     phase_hist_deg: tuple
     phase_hist: tuple
     sides: str
@@ -257,6 +263,14 @@ def _event_excess(events: np.ndarray, inp: "RattleInputs"):
     return ex.max(axis=1) - ex.min(axis=1), ex
 
 
+def _rayleigh_p(n: int, r: float) -> float:
+    """Rayleigh test p-value for n phases with mean resultant length r (Zar, Biostatistical Analysis, 27.4)."""
+    if n < 2:
+        return 1.0
+    rn = n * r
+    return float(min(1.0, math.exp(math.sqrt(1 + 4 * n + 4 * (n * n - rn * rn)) - (1 + 2 * n))))
+
+
 def _sides(hist: np.ndarray) -> str:
     """Sidedness from the firing-cycle phase histogram.
 
@@ -355,6 +369,7 @@ def rattle_features(
         impacts_per_s=float(pk.size / dur) if dur > 0 else 0.0,
         impacts_per_cycle=float(pk.size / cycles) if cycles > 0 else 0.0,
         n_impacts=int(pk.size),
+        phase_locking_p=_rayleigh_p(pk.size, lock),
         phase_hist_deg=tuple(float(c) for c in 0.5 * (edges[1:] + edges[:-1])),
         phase_hist=tuple(int(h) for h in hist),
         sides=_sides(hist),

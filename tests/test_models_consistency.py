@@ -133,3 +133,29 @@ def test_energy_equivalent_damping_matches_friction_power():
     v = 2.0 * np.cos(w * t) + 0.7 * np.sin(3 * w * t + 0.4)
     c = impact.energy_equivalent_damping(H, v)
     assert c * np.mean(v * v) == pytest.approx(np.mean(H * np.sign(v) * v), rel=1e-12)
+
+
+# --------------------------------------------------------------------------- #
+# the driveline run starts on the equivalent chain's steady state
+# --------------------------------------------------------------------------- #
+def test_driveline_starts_on_the_steady_state():
+    """Linear limit with a short settling run: started at rest, the clutch mode (damping ratio
+    ~3.5 %) would still ring after 0.3 s and double Gamma_eff; started on the harmonic-balance
+    steady state the run is already periodic."""
+    cfg = _same_system(config.default())
+    d = impact.physical_params(cfg, speed_rpm=800.0).details
+    res = _run(cfg, 800.0, 0.3)
+    assert d["gamma_eff_lowpass_6x"] == pytest.approx(res.groups["gamma"], rel=LOWPASS_RTOL)
+
+
+def test_default_idle_stays_in_the_pre_damper():
+    """Default configuration at 700 rpm (rattling): the steady state stays inside the 5 deg
+    pre-damper travel, so the driveline run does too (from rest the start-up swing overran it and
+    the run banged through stage 2 with Gamma_eff ~150), and the two models' Gamma_eff agree to a
+    few per cent even with impacts (their feedback on the input gear is the residual)."""
+    cfg = config.default()
+    d = impact.physical_params(cfg, speed_rpm=700.0).details
+    assert d["clutch_stays_in_stage1"]
+    res = driveline.simulate(cfg, speed_rpm=700.0, transient_s=0.3, duration_s=0.5)
+    assert res.stats["clutch_stage_changes"] == 0 and res.regime != "no_impact"
+    assert d["gamma_eff_lowpass_6x"] == pytest.approx(res.groups["gamma"], rel=0.05)

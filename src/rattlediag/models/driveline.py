@@ -30,6 +30,16 @@ Governed idle
     impacts, so the mean speed is held; at the firing frequency its torque is about
     1 % of the engine torque.
 
+Start
+    The run starts from the static twist under the mean load plus, where it holds,
+    the periodic steady state of the equivalent chain (the impact model's driveline
+    equivalent: clutch stage 1 with its friction, hub, shaft, input gear carrying the
+    loose gears, governor; see :func:`_steady_start`) at t = 0, instead of at rest.
+    Starting at rest switches the fluctuating torque on at once: the start-up swing
+    can overrun a pre-damper whose steady state stays inside stage 1 and leave the
+    run on a branch made by the start-up (stage-2 banging, or a twist held in stage
+    2 by its hysteresis), and the lightly damped clutch mode rings for seconds.
+
 Integration
     Dormand-Prince 5(4) with error control and 4th-order dense output, compiled with
     numba.  Every contact change (entering and leaving the backlash on either
@@ -608,7 +618,14 @@ def _initial_state(sysm: DrivelineSystem):
         y[0] = 0.0
         y[1] = -phc
         y[2] = y[1] - t_c / p[K.P_KS]
-        modes[0] = K.clutch_stage_of(phc, phi1)
+        start = _steady_start(sysm)
+        if start is not None:  # on the periodic steady state of the equivalent chain
+            ang, vel, w_f, t_i = start
+            y[0:3] += ang
+            y[nq:nq + 3] = vel
+            y[2 * nq] = w_f
+            y[2 * nq + 1] = t_i
+        modes[0] = K.clutch_stage_of(y[0] - y[1], phi1)
     ph3 = y[2]
     for g in range(G):
         r3, r4 = gp[g, K.G_R3], gp[g, K.G_R4]
@@ -635,7 +652,7 @@ def _initial_state(sysm: DrivelineSystem):
         else:
             x = 0.0
             modes[1 + g] = 1
-        w3 = 0.0
+        w3 = y[nq + 2]
         v_sep = 0.0
         if presc:
             ph3, w3, _a = K._presc(0.0, p)
@@ -652,6 +669,85 @@ def _initial_state(sysm: DrivelineSystem):
         if b <= 0:
             modes[1 + g] = 1
     return y, modes, bnext
+
+
+def _steady_start(sysm: DrivelineSystem):
+    """Vibratory state at t = 0 on the periodic steady state of the equivalent chain, or None.
+
+    The chain flywheel - clutch stage 1 - hub - shaft - input gear with the loose gears
+    riding on it, the governor, the torque table's harmonics (up to order 64) at the
+    actual crank angle and the stage-1 friction, solved by harmonic balance
+    (:func:`rattlediag.models.impact._driveline_response`, the impact model's
+    equivalent system).  Starting there instead of at rest keeps the start-up swing
+    (the fluctuating torque switched on at once) from throwing a pre-damper that the
+    steady state stays inside into stage 2, where its hysteresis and stops can hold
+    the run on another, start-up-made branch, and saves most of the transient of the
+    lightly damped clutch mode.  None (start at rest) when the harmonic balance does
+    not hold: prescribed input, no fluctuating torque, a torque table longer than
+    one engine cycle (random cycles) or with more than 256 harmonics, a period that
+    is no small multiple of the firing period, no convergence, or a clutch twist
+    leaving stage 1.
+
+    Returns ``(angles[3], speeds[3], filtered flywheel speed, governor integral torque)``
+    to add to the static angles (the speeds and governor states replace them).
+    """
+    from . import _driveline_kernels as K
+    from ..errors import ParameterError as _PE
+    from .impact import _chain, _driveline_response, _max_trig, _period_cycles
+
+    p, gp = sysm.p, sysm.gp
+    if p[K.P_PRESC] > 0.5 or p[K.P_TSCALE] == 0.0 or p[K.P_TPER] > sysm.cycle_rad * (1.0 + 1e-9):
+        return None  # (a table longer than one engine cycle: random cycles)
+    table = sysm.table
+    n = table.size
+    period = p[K.P_TPER]
+    X = np.fft.rfft(table) / n
+    k = np.arange(X.size)
+    orders = k * (2.0 * math.pi / period)
+    amps = 2.0 * np.abs(X) * abs(p[K.P_TSCALE])
+    phases = np.angle(X) + math.pi / 2.0 + (math.pi if p[K.P_TSCALE] < 0 else 0.0)
+    big = float(np.max(amps[1:])) if amps.size > 1 else 0.0
+    sel = (k >= 1) & (2 * k < n) & (amps > 1e-6 * big) & (orders <= 64.0 + 1e-9)
+    if not (big > 0 and np.any(sel)):
+        return None
+    if np.count_nonzero(sel) > 256:
+        return None
+    orders, amps, phases = orders[sel], amps[sel], phases[sel]
+    om = sysm.omega_rad_s
+    n_f = sysm.firing_rad_s / om
+    try:
+        L = _period_cycles(orders / n_f)
+    except _PE:
+        return None
+    if L * float(np.max(orders / n_f)) > 4096:
+        return None
+    i3, c3 = p[K.P_I3], p[K.P_CH3]
+    for g in range(sysm.n_gears):
+        ratio = gp[g, K.G_R3] / gp[g, K.G_R4]
+        om4 = gp[g, K.G_OMEGA4]
+        v_d = p[K.P_VDRAG]
+        sech2 = 1.0 / math.cosh(min(om4 / v_d, 350.0)) ** 2
+        i3 += gp[g, K.G_I4] * ratio**2
+        c3 += (gp[g, K.G_TD] * sech2 / v_d + gp[g, K.G_CH] + 2.0 * gp[g, K.G_CH2] * abs(om4)) * ratio**2
+    chain = _chain(p[K.P_I1], p[K.P_I2], i3, p[K.P_KC1], p[K.P_CC1], p[K.P_KS], p[K.P_CS], c3, p[K.P_GKI],
+                   p[K.P_GKP], p[K.P_GTAU], p[K.P_HC1], p[K.P_V0], p[K.P_TLOAD], p[K.P_PHI1])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RattleDiagWarning)
+        resp = _driveline_response(chain, om, n_f, L, orders, amps, phases, 1.0, full=True)
+    if not resp["converged"]:
+        return None
+    th, mult = resp["theta"], resp["mult"]
+    tw = th[:, 0] - th[:, 1]
+    hi = _max_trig(np.abs(tw), mult, np.angle(tw), L)
+    lo = -_max_trig(np.abs(tw), mult, np.angle(tw) + math.pi, L)
+    if max(abs(resp["mean_twist"] + hi), abs(resp["mean_twist"] + lo)) > p[K.P_PHI1]:
+        return None
+    w = mult * n_f * om
+    e0 = np.exp(1j * mult * n_f * p[K.P_THETA0])
+    ang = np.imag(th.T @ e0)
+    vel = np.imag((1j * w[None, :] * th.T) @ e0)
+    w_f = float(np.imag((1j * w * th[:, 0] / (1.0 + 1j * w * p[K.P_GTAU])) @ e0))
+    return ang, vel, w_f, -p[K.P_GKI] * ang[0]
 
 
 _STATUS_TEXT = {

@@ -24,9 +24,24 @@ __all__ = [
     "register_input",
     "json_default",
     "json_dumps",
+    "read_text_file",
 ]
 
 _INPUTS: set[Path] = set()
+
+
+def read_text_file(path: str | Path, what: str) -> str:
+    """Read a UTF-8 text input file; a missing or unreadable file is a DataFileError.
+
+    ``what`` names the file in the message (a flag or config key, e.g. ``"--calibration"``).
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise DataFileError(f"{what} {str(p)!r} does not exist")
+    try:
+        return p.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise DataFileError(f"{what} {str(p)!r} cannot be read: {exc}") from None
 
 
 def register_input(path: str | Path) -> None:

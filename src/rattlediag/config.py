@@ -30,7 +30,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .errors import ConfigError, DataFileError
+from ._files import read_text_file
+from .errors import ConfigError
 
 __all__ = [
     "Config",
@@ -671,12 +672,7 @@ def load(path: str | Path | None = None) -> Config:
     if path is None:
         return Config()
     p = Path(path)
-    if not p.is_file():
-        raise DataFileError(f"config file {str(p)!r} does not exist")
-    try:
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise DataFileError(f"config file {str(p)!r} cannot be read: {exc}") from None
+    text = read_text_file(p, "config file")
     return loads(text, base_dir=p.resolve().parent, source=str(p))
 
 

@@ -385,14 +385,12 @@ def load_calibration(path: str | Path, cfg) -> Calibration:
     import tomllib
 
     from . import config
+    from ._files import read_text_file
 
     p = Path(path)
-    if not p.is_file():
-        raise DataFileError(f"--calibration {str(p)!r} does not exist")
+    text = read_text_file(p, "--calibration")
     try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise DataFileError(f"--calibration {str(p)!r} cannot be read: {exc}") from None
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{p}: invalid TOML: {exc}") from None
     other = [k for k in data if k != "calibration"]
@@ -556,13 +554,10 @@ def read_stand_csv(path: str | Path, *, pr_map: "PRMap | None" = None) -> dict:
     DataFileError
         Missing file, missing columns (named), a malformed line (named by number), no rows.
     """
+    from ._files import read_text_file
+
     p = Path(path)
-    if not p.is_file():
-        raise DataFileError(f"stand data {str(p)!r} does not exist")
-    try:
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise DataFileError(f"stand data {str(p)!r} cannot be read: {exc}") from None
+    text = read_text_file(p, "stand data")
     rows = [r for r in csv.reader(text.splitlines())]
     if not rows:
         raise DataFileError(f"{p}: empty file; needs a header line")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from ._app import emit_json, load_config, out_dir, stderr_console
+from ._app import emit_json, load_config, out_dir
 
 TRAJECTORY_CYCLES = 20
 """Forcing cycles written to trajectory.csv and plotted (the last ones)."""

@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._files import read_text_file
 from ..errors import DataFileError
 from ..units import BAR
 
@@ -105,12 +106,7 @@ def read_pressure_trace(path: str | Path, *, strokes: int = 4) -> PressureTrace:
     """
     p = Path(path)
     cycle_deg = 720.0 if strokes == 4 else 360.0
-    if not p.is_file():
-        raise DataFileError(f"pressure trace {str(p)!r} does not exist")
-    try:
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise DataFileError(f"pressure trace {str(p)!r} cannot be read: {exc}") from None
+    text = read_text_file(p, "pressure trace")
     angles: list[float] = []
     press: list[float] = []
     lines: list[int] = []

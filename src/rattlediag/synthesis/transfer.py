@@ -380,13 +380,10 @@ def load_frf_csv(path: str | Path, *, fs: float) -> MeasuredPath:
     DataFileError
         Missing file, wrong header, a malformed line (named by its number), too few rows.
     """
+    from .._files import read_text_file
+
     p = Path(path)
-    if not p.is_file():
-        raise DataFileError(f"transfer_path.frf_csv {str(p)!r} does not exist")
-    try:
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise DataFileError(f"FRF file {str(p)!r} cannot be read: {exc}") from None
+    text = read_text_file(p, "transfer_path.frf_csv")
     rows = list(csv.reader(text.splitlines()))
     if not rows or [c.strip() for c in rows[0]] != ["f_Hz", "re", "im"]:
         got = ",".join(rows[0]) if rows else "(empty file)"

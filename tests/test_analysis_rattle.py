@@ -11,8 +11,9 @@ from rattlediag.analysis.rattle import detect_impacts, severity_from_prominence
 from rattlediag.analysis.synth import engine_signal, random_case
 
 
-def test_train_and_test_seeds_are_disjoint():
-    assert not set(TRAIN_SEEDS) & set(TEST_SEEDS) and not set(DEV_SEEDS) & set(TEST_SEEDS)
+def test_train_development_and_test_seeds_are_disjoint():
+    train, dev, test = set(TRAIN_SEEDS), set(DEV_SEEDS), set(TEST_SEEDS)
+    assert not train & test and not dev & test and not train & dev
 
 
 RENDER_TEST_SEEDS = range(20000, 20100)  # a subset of TEST_SEEDS for the slower rendered cases

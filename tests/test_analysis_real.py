@@ -80,3 +80,29 @@ def test_spectraquest_csv_load_and_analyse(cli, real_data, name):
     r = cli("analyze", real_data / "spectraquest_gfd" / name, "--sample-rate", "5000", "--channel", "a1", "--json")
     assert r.exit_code == 0, r.stderr
     assert r.json()["duration_s"] > 10
+
+
+def test_ansys_runup_is_not_confident_rattle(cli, ansys):
+    # An in-car full-throttle run-up (PROVENANCE): the drivetrain is under load, so no neutral gear
+    # rattle is expected.  Its impulsive events are many (about 185) but sparse (about 8 % of the
+    # firing periods) and not locked to the firing; before the firing-lock cap the classifier called
+    # it rattle with confidence 1.00.  Bound: the rattle probability stays at or below the cap for
+    # unlocked sparse impacts (0.3), so it is not reported as rattle, and a warning says why.
+    from rattlediag.analysis.rattle import UNLOCKED_PROB_CAP
+
+    r = cli("analyze", ansys, "--json")
+    assert r.exit_code == 0, r.stderr
+    rat = r.json()["rattle"]
+    assert not rat["detected"] and rat["probability"] <= UNLOCKED_PROB_CAP
+    assert rat["features"]["phase_locking_p"] > 0.05 and rat["features"]["firing_occupancy"] < 0.15
+    assert any("not locked to the firing" in w for w in r.json()["warnings"])
+
+
+@pytest.mark.parametrize("name", ["audio_train_1_rec.wav", "audio_test_1_rec.wav"])
+def test_antberg_idle_clips_are_not_rattle(cli, real_data, name):
+    # microphone clips of a four-stroke car engine near 800 rpm (PROVENANCE estimate): engine orders and
+    # combustion noise; no rattle is audible or labelled, so the classifier must not call them rattle
+    r = cli("analyze", real_data / "antberg_engine" / name, "--json")
+    assert r.exit_code == 0, r.stderr
+    rat = r.json()["rattle"]
+    assert not rat["detected"] and rat["probability"] < 0.5

@@ -1,21 +1,44 @@
 """Training of the rattle classifier (logistic regression on the rattle features).
 
-Run ``python -m rattlediag.analysis._training`` to refit: it prints the model
-dictionary that :data:`rattlediag.analysis.rattle._MODEL` holds.  Training set: seeds 0..199 of both
-:func:`rattlediag.analysis.synth.random_case` (the detector's own generator) and
-:func:`render_case` (the project's simulator and sound chain), 16 kHz, 4 s.
-Development set (looked at while the features and the impact detector were
-designed): seeds 10000..10199.  Test set: seeds 20000..20199, evaluated only by
-``tests/test_analysis_rattle.py``; neither tuning nor feature design used it.
+Run ``python -m rattlediag.analysis._training`` to refit: it writes ``_rattle_model.py``
+(the model dictionary :func:`rattlediag.analysis.rattle.rattle_probability` uses).  Both
+generators, :func:`rattlediag.analysis.synth.random_case` (the detector's own generator) and
+:func:`render_case` (the project's simulator and sound chain, 16 kHz, 4 s), share one split
+of seeds, which never overlap:
+
+- ``TRAIN_SEEDS`` 0..399: the cases the logistic model is fitted on;
+- ``DEV_SEEDS`` 10000..10199: the development set, looked at while the features, the impact
+  detector, the model form, the ridge weight :data:`L2` and the confidence caps of
+  :func:`rattlediag.analysis.rattle.classify` were chosen;
+- ``TEST_SEEDS`` 20000..20199: the held-out test set, evaluated only by
+  ``tests/test_analysis_rattle.py`` (all 200 synthetic cases, the first 100 rendered ones);
+  neither tuning nor design used it.
+
+The rendered cases draw the loose gear's drag torque and restitution, the idle speed, the
+flywheel inertia and the clutch pre-damper travel from ranges that hold the shipped defaults
+(``DRAG_RANGE_NM`` ... ``PREDAMPER_RANGE_DEG``), so the model covers the product as it ships
+rather than one pinned build; every other parameter is the embedded default configuration.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-TRAIN_SEEDS = range(0, 200)
+TRAIN_SEEDS = range(0, 400)
 DEV_SEEDS = range(10000, 10200)
 TEST_SEEDS = range(20000, 20200)
+
+
+DRAG_RANGE_NM = (0.005, 0.06)
+"""Loose-gear drag torque of the rattle cases [N m] (default 0.02)."""
+RESTITUTION_RANGE = (0.3, 0.8)
+"""Restitution of the tooth impacts (default 0.5)."""
+SPEED_RANGE_RPM = (650.0, 950.0)
+"""Idle speed [rpm] (default 800)."""
+FLYWHEEL_RANGE_KG_M2 = (0.15, 0.35)
+"""Flywheel + engine inertia [kg m^2] (default 0.25; the impact model's driver scales with 1/I1)."""
+PREDAMPER_RANGE_DEG = (2.5, 7.0)
+"""Clutch pre-damper (stage-1) travel [deg] (default 5)."""
 
 
 def case_features(seed: int, source: str = "synth"):
@@ -36,7 +59,8 @@ def case_features(seed: int, source: str = "synth"):
 def render_case(seed: int, *, fs: float = 16000.0, duration_s: float = 4.0, rattle: bool | None = None):
     """A case rendered by the project's own sound chain (:func:`rattlediag.synthesis.wav.write_render`).
 
-    Impact model at 650..950 rpm with varied drag torque and restitution, rattle alone, then
+    Impact model at 650..950 rpm with varied drag torque, restitution, flywheel inertia and
+    clutch pre-damper travel (ranges holding the shipped defaults), rattle alone, then
     the synthesis module's engine noise mixed in so that the rattle's expected A-weighted
     level is -6..+10 dB re the engine noise.  No-rattle cases use a drag torque of 5 N m
     (Gamma < 1, no impacts) and engine noise only.
@@ -64,15 +88,15 @@ def render_case(seed: int, *, fs: float = 16000.0, duration_s: float = 4.0, ratt
     if rattle is None:
         rattle = bool(rng.random() < 0.5)
     cfg = config.default()
-    # pinned, so the case distribution does not follow later changes of the shipped defaults
-    # (the values the model was trained with; the impact model's driver scales with 1/I1)
-    cfg = config.replace(cfg, "driveline.flywheel_inertia_kg_m2", 0.2)
-    cfg = config.replace(cfg, "clutch.transition_angle_deg", 3.0)
-    drag = float(rng.uniform(0.005, 0.06)) if rattle else 5.0
+    drag = float(rng.uniform(*DRAG_RANGE_NM)) if rattle else 5.0
     cfg = config.replace(cfg, "loose_gears.0.drag_torque_Nm", drag)
-    cfg = config.replace(cfg, "loose_gears.0.restitution", float(rng.uniform(0.3, 0.8)))
-    speed = float(rng.uniform(650, 950))
+    cfg = config.replace(cfg, "loose_gears.0.restitution", float(rng.uniform(*RESTITUTION_RANGE)))
+    speed = float(rng.uniform(*SPEED_RANGE_RPM))
     rel = float(rng.uniform(-6, 10))
+    # drawn over ranges that hold both the shipped defaults (0.25 kg m^2, 5 deg) and earlier ones
+    # (0.2 kg m^2, 3 deg), so the classifier covers the product as it ships and nearby builds
+    cfg = config.replace(cfg, "driveline.flywheel_inertia_kg_m2", float(rng.uniform(*FLYWHEEL_RANGE_KG_M2)))
+    cfg = config.replace(cfg, "clutch.transition_angle_deg", float(rng.uniform(*PREDAMPER_RANGE_DEG)))
     with tempfile.TemporaryDirectory() as d:
         w = Path(d) / "r.wav"
         side = write_render(w, cfg, model="impact", speed_rpm=speed, duration_s=duration_s, fs=fs,
@@ -118,8 +142,8 @@ def dataset(seeds, *, n_jobs: int = 1) -> tuple[np.ndarray, np.ndarray]:
     return np.array([o[0] for o in out]), np.array([o[1] for o in out])
 
 
-L2 = 1.0
-"""Ridge weight of the quadratic logistic model (chosen on the development seeds)."""
+L2 = 0.1
+"""Ridge weight of the quadratic logistic model (chosen on the development seeds among 0.1, 0.3, 1 and 3)."""
 
 
 def quadratic_expand(X: np.ndarray, mu0, sd0) -> np.ndarray:

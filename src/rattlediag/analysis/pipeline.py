@@ -19,9 +19,11 @@ from ..errors import AudioFormatError, ParameterError
 from ..units import P_REF
 from . import rpm as rpm_mod
 from ._blocks import Buffer, Decimator, Moments, StreamFilter, decimation_factor
+from ._levels_stream import LevelStream
 from .io import SignalSource, channel_index
 from .orders import OrderSpectrum, order_levels_vs_rpm, order_spectrum, strongest_orders, vold_kalman_amplitude
-from .rattle import RattleFeatures, RattleInputs, RattleVerdict, classify, rattle_features
+from .rattle import (UNLOCKED_P, UNLOCKED_PROB_CAP, RattleFeatures, RattleInputs, RattleVerdict, classify,
+                     rattle_features, unlocked_and_sparse)
 from .rpm import RpmTrack
 from .spectra import Spectrogram, a_weighting_db
 
@@ -111,6 +113,8 @@ class AnalysisResult:
             "level_dB": self.level_dB,
             "level_dBA": self.level_dBA,
             "loudness": self.extra.get("loudness"),
+            "levels": ({k: v for k, v in self.extra["levels"].items() if not k.startswith("_")}
+                       if self.extra.get("levels") else None),
             "rpm": rpm,
             "orders": self.orders,
             "impulsiveness": self.impulsiveness,
@@ -290,6 +294,7 @@ def analyze_source(
     ms_sum = {"A": 0.0, "low": 0.0, "band": 0.0, "high": 0.0}
     centre = math.sqrt(lo_hz * hi_hz)
     spec = _SpecAccumulator(fs, min(acfg.n_fft, 1 << 15), acfg.hop, src.n_frames, max_display_frames)
+    lvl = LevelStream(fs)
     n_low = src.n_frames // q + 2
     low_parts, env_parts = Buffer(n_low), Buffer(n_low)
     rpm_parts = Buffer(n_low if rch is not None else 0)
@@ -346,6 +351,7 @@ def analyze_source(
         if tacho is not None:
             tacho.update(blk[-1])
         spec.update(x)
+        lvl.update(x)
         if n_done < n_loud:
             loud_parts.append(x[: n_loud - n_done].copy())
         n_done += x.size
@@ -378,6 +384,8 @@ def analyze_source(
         "band_Hz": [lo_hz, hi_hz],
         "subband_kurtosis": [sm.kurtosis if not silent else None for sm in submom],
     }
+    levels = lvl.result() if not silent else None
+    del lvl
     loud = None
     if loudness and not silent:
         from ..levels import loudness_zwst
@@ -418,7 +426,14 @@ def analyze_source(
         features = rattle_features(inp, th[:m], r_low[0:m:64], cylinders=cylinders, strokes=strokes)
         del inp, env, sub_parts
         verdict = classify(features)
-        if verdict.detected and features.phase_locking_p > 0.05:
+        if unlocked_and_sparse(features):
+            warn.append(
+                f"{features.n_impacts} impacts ({features.impacts_per_s:.2g} per s) are not locked to the firing "
+                f"(Rayleigh p = {features.phase_locking_p:.2g}) and occur in {100 * features.firing_occupancy:.0f} % "
+                f"of the firing periods: another impulsive source (load, road, body), not neutral gear rattle; "
+                f"rattle probability capped at {UNLOCKED_PROB_CAP:g}"
+            )
+        elif verdict.detected and features.phase_locking_p > UNLOCKED_P:
             warn.append(
                 f"rattle detected, but the impacts are not locked to the firing (Rayleigh p = "
                 f"{features.phase_locking_p:.2g}): irregular rattle, or another impulsive source"
@@ -428,6 +443,7 @@ def analyze_source(
             "band_to_low_dB": features.band_to_low_dB,
             "upper_band_fraction_dB": features.upper_band_fraction_dB,
             "phase_locking": features.phase_locking,
+            "phase_locking_2": features.phase_locking_2,
             "phase_locking_p": features.phase_locking_p,
         })
         if th[-1] > 2 * math.pi * 2:
@@ -443,7 +459,7 @@ def analyze_source(
         file=str(src.path), sample_rate_Hz=fs, duration_s=dur, channel=ch, level_dB=level, level_dBA=level_a,
         track=track, order_spec=ospec, orders=strongest, impulsiveness=impuls, features=features, verdict=verdict,
         spectrogram=spec.result(weighting), order_tracks=vk_tracks, warnings=warn,
-        extra={"fs_low_Hz": fs_low, "cylinders": cylinders, "strokes": strokes, "loudness": loud},
+        extra={"fs_low_Hz": fs_low, "cylinders": cylinders, "strokes": strokes, "loudness": loud, "levels": levels},
     )
 
 

@@ -9,10 +9,13 @@ band envelope impulsive and modulated at the firing order; half orders indicate
 cylinder imbalance, not rattle.  Engine noise alone (combustion noise, knock) is
 also locked to the firing and impulsive, so no single feature decides: a logistic
 model over the standardised features and their pairwise products does, trained on seeds
-0..199 of two generators, :func:`rattlediag.analysis.synth.random_case` and
+0..399 of two generators, :func:`rattlediag.analysis.synth.random_case` and
 :func:`rattlediag.analysis._training.render_case` (the project's simulator and sound
 chain); seeds 10000..10199 served as the development set while the features, the impact
 detector and the model form were designed, seeds 20000..20199 are the held-out test set.
+On top of the model, :func:`classify` caps the probability where the training cases cannot
+speak: very few impacts, and many impacts that are neither locked to the firing nor present
+in most firing periods (another impulsive source, e.g. an in-car run-up under load).
 """
 
 from __future__ import annotations
@@ -23,7 +26,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 __all__ = ["rattle_probability", "RattleInputs", "RattleFeatures", "RattleVerdict", "detect_impacts", "rattle_features", "classify",
-           "severity_from_prominence", "FEATURE_NAMES"]
+           "severity_from_prominence", "unlocked_and_sparse", "FEATURE_NAMES"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -113,10 +116,16 @@ class RattleFeatures:
     n_impacts : int
         Detected impacts.
     phase_locking_p : float
-        Rayleigh-test p-value of the impact phases (small: locked to the firing), with Zar's
-        correction ``p = exp(sqrt(1 + 4n + 4(n^2 - (nR)^2)) - (1 + 2n))``.  Not a classifier
-        input (the simulator's irregular rattle is not locked either); reported, and a
-        warning is raised when detected rattle is not locked.
+        p-value of the hypothesis that the impact phases are not locked to the firing (small:
+        locked): the Rayleigh test, with Zar's correction
+        ``p = exp(sqrt(1 + 4n + 4(n^2 - (nR)^2)) - (1 + 2n))``, of the firing-cycle phases
+        (resultant ``phase_locking``) and of the doubled phases (``phase_locking_2``: double-
+        sided rattle, drive and back flank half a firing period apart, cancels in the first),
+        the smaller p times 2 (Bonferroni).  Not a classifier input; :func:`classify` caps the
+        probability when many impacts are neither locked nor regular (see
+        :data:`UNLOCKED_MIN_IMPACTS`), and a warning is raised.
+    phase_locking_2 : float
+        Mean resultant length of the doubled firing-cycle phases (0..1).
     phase_hist_deg : tuple of float
         Bin centres of the firing-cycle phase histogram [deg].
     phase_hist : tuple of int
@@ -140,6 +149,7 @@ class RattleFeatures:
     impacts_per_cycle: float
     n_impacts: int
     phase_locking_p: float
+    phase_locking_2: float
     phase_hist_deg: tuple
     phase_hist: tuple
     sides: str
@@ -335,6 +345,7 @@ def rattle_features(
     mod = float(abs(acc / env.size) / m) if m > 0 else 0.0
     phases = np.mod(fo * theta_env[pk], 2 * math.pi)
     lock = float(np.abs(np.mean(np.exp(1j * phases)))) if pk.size else 0.0
+    lock2 = float(np.abs(np.mean(np.exp(2j * phases)))) if pk.size else 0.0
     hist, edges = np.histogram(np.degrees(phases), bins=n_bins, range=(0.0, 360.0))
     med = float(np.percentile(env, IMPACT_FLOOR_PERCENTILE)) if env.size else 0.0
     prom = float(20 * np.log10(np.median(env[pk]) / med)) if pk.size and med > 0 else 0.0
@@ -369,7 +380,8 @@ def rattle_features(
         impacts_per_s=float(pk.size / dur) if dur > 0 else 0.0,
         impacts_per_cycle=float(pk.size / cycles) if cycles > 0 else 0.0,
         n_impacts=int(pk.size),
-        phase_locking_p=_rayleigh_p(pk.size, lock),
+        phase_locking_p=min(1.0, 2.0 * min(_rayleigh_p(pk.size, lock), _rayleigh_p(pk.size, lock2))),
+        phase_locking_2=lock2,
         phase_hist_deg=tuple(float(c) for c in 0.5 * (edges[1:] + edges[:-1])),
         phase_hist=tuple(int(h) for h in hist),
         sides=_sides(hist),
@@ -378,7 +390,7 @@ def rattle_features(
 
 def _model() -> dict:
     """The trained model (see ``_training.py``): a logistic regression on the standardised
-    features and their pairwise products, fitted on seeds 0..199 of both generators."""
+    features and their pairwise products, fitted on seeds 0..399 (TRAIN_SEEDS) of both generators."""
     from ._rattle_model import MODEL
 
     return MODEL
@@ -435,6 +447,25 @@ def severity_from_prominence(prominence_dB: float, band_to_low_dB: float) -> int
     return int(np.clip(round(s), 1, 10))
 
 
+UNLOCKED_MIN_IMPACTS = 30
+"""Impacts from which the firing-lock test has the power to call impacts "not locked"
+(with 30 phases the Rayleigh test detects a resultant of 0.35 at p = 0.05)."""
+UNLOCKED_P = 0.05
+"""``phase_locking_p`` above this: the impacts are not locked to the firing."""
+UNLOCKED_MAX_OCCUPANCY = 0.15
+"""... and a firing-period occupancy below this: the events are sparse as well.  Chosen below the
+sparsest unlocked rattle of the training and development cases (occupancy 0.165; unlocked
+negatives there sit at 0.05 and 0.14) and above the ansys in-car run-up (0.085)."""
+UNLOCKED_PROB_CAP = 0.3
+"""Rattle probability cap for many sparse, unlocked impacts (see :func:`classify`)."""
+
+
+def unlocked_and_sparse(feat: RattleFeatures) -> bool:
+    """Many impacts, not locked to the firing and in few firing periods (see :func:`classify`)."""
+    return (feat.n_impacts >= UNLOCKED_MIN_IMPACTS and feat.phase_locking_p > UNLOCKED_P
+            and feat.firing_occupancy < UNLOCKED_MAX_OCCUPANCY)
+
+
 def classify(feat: RattleFeatures, *, model: dict | None = None) -> RattleVerdict:
     """Rattle or not, with confidence, severity and sidedness.
 
@@ -444,11 +475,26 @@ def classify(feat: RattleFeatures, *, model: dict | None = None) -> RattleVerdic
         Features from :func:`rattle_features`.
     model : dict, optional
         Logistic model (keys mu, sd, coef, intercept; with kind="quadratic" also mu0, sd0);
-        default the trained one.  Fewer than 3 impacts cap the probability at 0.05.
+        default the trained one.
+
+    Notes
+    -----
+    Two caps on the model probability encode what the training cases cannot teach it:
+    fewer than 3 impacts cap it at 0.05; and when at least ``UNLOCKED_MIN_IMPACTS`` impacts
+    are neither locked to the firing (``phase_locking_p > UNLOCKED_P``) nor present in more
+    than ``UNLOCKED_MAX_OCCUPANCY`` of the firing periods, it is capped at
+    ``UNLOCKED_PROB_CAP``.  A loose gear in neutral at idle is driven by the firing
+    harmonics, so its impacts repeat at fixed crank-angle phases in most firing periods
+    (REFERENCE §5); many impulsive events at random phases in a few firings (an in-car
+    run-up under load, road or body noise) are evidence of another source, which the
+    logistic model, fitted on firing-locked impulsive sources only, would call rattle with
+    full confidence.
     """
     prob = rattle_probability(feat, model=model)
     if feat.n_impacts < 3:
         prob = min(prob, 0.05)
+    if unlocked_and_sparse(feat):
+        prob = min(prob, UNLOCKED_PROB_CAP)
     det = prob >= 0.5
     sev = severity_from_prominence(feat.peak_prominence_dB, feat.band_to_low_dB) if det else 0
     regime = (feat.sides if feat.sides in ("single_sided", "double_sided") else "irregular") if det else "no_impact"

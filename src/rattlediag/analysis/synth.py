@@ -7,7 +7,7 @@ firings), broadband background noise and, for rattle, impact pulses at
 firing-locked crank-angle phases sent through a few damped housing modes.
 
 Split used for tuning and testing the rattle classifier (see
-:mod:`rattlediag.analysis._training`): :func:`random_case` with seeds 0..199 is the
+:mod:`rattlediag.analysis._training`): :func:`random_case` with seeds 0..399 is the
 training set, seeds 10000..10199 the development set used while designing the
 features, seeds 20000..20199 the test set, which tuning never saw.
 """

@@ -35,7 +35,7 @@ def analyze_cmd(
     a_weighted: bool = typer.Option(False, "--a-weighted", help="A-weight the spectrogram plots."),
     config_file: Optional[Path] = typer.Option(None, "--config", help="TOML file whose [analysis] table sets FFT sizes, impact band and rpm range."),
     as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
-    out: Optional[Path] = typer.Option(None, "--out", help=OUT_HELP + " PNG plots and rpm_track.csv, order_spectrum.csv, analysis.json."),
+    out: Optional[Path] = typer.Option(None, "--out", help=OUT_HELP + " PNG plots and rpm_track.csv, order_spectrum.csv, spl_time.csv, third_octave.csv, analysis.json."),
 ) -> None:
     """Diagnose a recording: levels, engine speed, orders, impulsiveness and rattle.
 
@@ -100,6 +100,13 @@ def analyze_cmd(
                       zip(res.order_spec.orders.tolist(), res.order_spec.level_db().tolist()))
         for o, (r, lv) in res.order_tracks.items():
             write_csv(folder / f"order_{o:g}_levels.csv", ["rpm", "level_dB"], zip(r.tolist(), lv.tolist()))
+        lv = res.extra.get("levels")
+        if lv:
+            t, laf, las = lv["_track"]
+            write_csv(folder / "spl_time.csv", ["t_s", "LAF", "LAS"], zip(t.tolist(), laf.tolist(), las.tolist()))
+            to = lv["third_octave"]
+            write_csv(folder / "third_octave.csv", ["f_Hz", "LZ_dB", "LA_dB"],
+                      zip(to["centres_Hz"], to["Z_dB"], to["A_dB"]))
         save_analysis_plots(res, folder)
         write_json(folder / "analysis.json", doc)
     if as_json:

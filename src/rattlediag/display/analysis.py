@@ -15,6 +15,7 @@ __all__ = [
     "plot_order_spectrum",
     "plot_phase_histogram",
     "plot_order_levels",
+    "plot_third_octave",
     "save_analysis_plots",
 ]
 
@@ -114,6 +115,23 @@ def plot_order_levels(order_tracks: dict, *, ax=None):
     return ax
 
 
+def plot_third_octave(levels: dict, *, ax=None):
+    """1/3-octave band levels, Z and A weighted [dB re 20 µPa], from the analysis ``levels``; returns the Axes."""
+    fig, ax = _ax(ax)
+    to = levels["third_octave"]
+    fc = np.asarray(to["centres_Hz"], dtype=float)
+    x = np.arange(fc.size)
+    for k, (key, lab) in enumerate((("Z_dB", "Z"), ("A_dB", "A"))):
+        v = np.array([np.nan if u is None else u for u in to[key]], dtype=float)
+        ax.bar(x + (k - 0.5) * 0.4, v, width=0.4, label=f"L{lab}", alpha=0.8)
+    ax.set_xticks(x[::3], [f"{f:.3g}" for f in fc[::3]])
+    ax.set_xlabel("1/3-octave mid-band frequency [Hz]")
+    ax.set_ylabel("band level [dB re 20 µPa]")
+    ax.legend()
+    ax.grid(alpha=0.3, axis="y")
+    return ax
+
+
 def save_analysis_plots(result, folder: str | Path) -> list[Path]:
     """Write the PNGs of one analysis into ``folder``; returns the paths written."""
     folder = Path(folder)
@@ -148,4 +166,9 @@ def save_analysis_plots(result, folder: str | Path) -> list[Path]:
         fig, ax = new_figure()
         plot_phase_histogram(result.features, ax=ax)
         out.append(save(fig, folder / "phase_histogram.png"))
+    lv = result.extra.get("levels")
+    if lv and lv["third_octave"]["centres_Hz"]:
+        fig, ax = new_figure()
+        plot_third_octave(lv, ax=ax)
+        out.append(save(fig, folder / "third_octave.png"))
     return out

@@ -216,7 +216,7 @@ def detect_impacts(env: np.ndarray, fs_env: float, firing_hz: np.ndarray | float
     # prominence judged within +-1 firing period (the minima between impacts); long envelopes
     # are processed in overlapping chunks of float64, which this window makes exact
     wlen = 2 * max(int(fs_env / max(f_fire, 1e-3)), dist) + 1
-    chunk = max(1 << 21, 4 * wlen)
+    chunk = max(1 << 19, 4 * wlen)  # 4 MB of float64 per temporary (a one-hour file peaks in this stage)
     out = []
     for a in range(0, env.size, chunk):
         lo, hi = max(0, a - wlen), min(env.size, a + chunk + wlen)
@@ -256,18 +256,24 @@ def _onset_rise_db(env: np.ndarray, fs_env: float, events: np.ndarray) -> np.nda
     return 20.0 * np.log10(np.maximum(env[events], 1e-30) / np.maximum(pre, 1e-30))
 
 
+def _subsample(e: np.ndarray, n_max: int = 1_000_000) -> np.ndarray:
+    """At most about ``n_max`` evenly strided samples of ``e`` as float64 (background statistics of
+    long envelopes without a float64 copy of the whole; exact below ``2 n_max`` samples)."""
+    return np.asarray(e[:: max(1, e.size // n_max)], dtype=float)
+
+
 def _event_excess(events: np.ndarray, inp: "RattleInputs"):
     """Rise of each sub-band envelope at each event over its background [dB], and their spread."""
     if not inp.subband_env or events.size == 0:
         return None, None
     cols = []
     for e in inp.subband_env:
-        e = np.asarray(e, dtype=float)
+        e = np.asarray(e)
         if e.size < 4:
             return None, None
-        floor = float(np.percentile(e, IMPACT_FLOOR_PERCENTILE))
+        floor = float(np.percentile(_subsample(e), IMPACT_FLOOR_PERCENTILE))
         i = np.clip(np.round(events / inp.fs_env * inp.fs_subband).astype(int), 1, e.size - 3)
-        at = np.maximum.reduce([e[i - 1], e[i], e[i + 1], e[i + 2]])
+        at = np.maximum.reduce([e[i - 1], e[i], e[i + 1], e[i + 2]]).astype(float)
         cols.append(np.minimum(20 * np.log10(np.maximum(at, 1e-30) / max(floor, 1e-30)), EXCESS_CAP_DB))
     ex = np.stack(cols, axis=1)
     return ex.max(axis=1) - ex.min(axis=1), ex
@@ -340,14 +346,16 @@ def rattle_features(
     n_fire = max(float(fo * (theta_env[-1] - theta_env[0]) / (2 * math.pi)), 1e-9) if env.size > 1 else 1e-9
     m = float(np.mean(env, dtype=float)) if env.size else 0.0
     acc = 0j
-    for a in range(0, env.size, 1 << 20):  # chunks: no complex copy of a long envelope
-        acc += complex(np.sum(env[a : a + (1 << 20)] * np.exp(-1j * fo * theta_env[a : a + (1 << 20)])))
+    ck = 1 << 18
+    for a in range(0, env.size, ck):  # chunks: no complex copy of a long envelope
+        acc += complex(np.sum(env[a : a + ck] * np.exp(-1j * fo * theta_env[a : a + ck])))
     mod = float(abs(acc / env.size) / m) if m > 0 else 0.0
     phases = np.mod(fo * theta_env[pk], 2 * math.pi)
     lock = float(np.abs(np.mean(np.exp(1j * phases)))) if pk.size else 0.0
     lock2 = float(np.abs(np.mean(np.exp(2j * phases)))) if pk.size else 0.0
     hist, edges = np.histogram(np.degrees(phases), bins=n_bins, range=(0.0, 360.0))
-    med = float(np.percentile(env, IMPACT_FLOOR_PERCENTILE)) if env.size else 0.0
+    # the background from at most ~2e6 samples, as in detect_impacts (no copy of a long envelope)
+    med = float(np.percentile(env[:: max(1, env.size // 2_000_000)], IMPACT_FLOOR_PERCENTILE)) if env.size else 0.0
     prom = float(20 * np.log10(np.median(env[pk]) / med)) if pk.size and med > 0 else 0.0
     eps = 1e-30
     revs = n_fire / fo
@@ -356,12 +364,12 @@ def rattle_features(
     excess = []
     if pk.size and inp.subband_env:
         for e in inp.subband_env:
-            e = np.asarray(e, dtype=float)
+            e = np.asarray(e)
             if e.size < 3:
                 continue
             i = np.clip(np.round(pk / inp.fs_env * inp.fs_subband).astype(int), 1, e.size - 2)
-            at = np.maximum(np.maximum(e[i - 1], e[i]), e[i + 1])
-            base = float(np.median(e))
+            at = np.maximum(np.maximum(e[i - 1], e[i]), e[i + 1]).astype(float)
+            base = float(np.median(_subsample(e)))
             excess.append(20 * math.log10(float(np.median(at)) / base) if base > 0 else 0.0)
     fire_idx = np.floor(fo * theta_env[pk] / (2 * math.pi)).astype(int) if pk.size else np.zeros(0, int)
     occupancy = float(np.unique(fire_idx).size / max(math.floor(n_fire), 1))

@@ -148,8 +148,18 @@ def main():
 
     # 2./3. the short span, kernel vs solve_ivp, accuracy against a tight reference
     span = args.span
+    # Both integrators start from the same initial state: the periodic steady state of the
+    # equivalent chain (harmonic balance, see driveline._steady_start). That set-up does not
+    # depend on the tolerances; it is computed once here and excluded from both timings, so
+    # the ratios compare the integration alone.
+    t0 = time.perf_counter()
+    start = D._steady_start(sysm)
+    t_setup = time.perf_counter() - t0
+    steady_start = D._steady_start
+    D._steady_start = lambda _sysm, _start=start: _start
     ref = impacts_of(kernel_run(dataclasses_replace_rtol(sysm, 1e-11), span))
-    print(f"\nspan {span:g} s from the static equilibrium (reference: kernel at rtol 1e-11):")
+    print(f"\nspan {span:g} s from the steady start (one-off harmonic-balance set-up {t_setup:.3f} s, "
+          "excluded from both timings; reference: kernel at rtol 1e-11):")
     t_kernel = {}
     for rtol in (sysm.rtol, 1e-8):
         s2 = dataclasses_replace_rtol(sysm, rtol)
@@ -171,6 +181,7 @@ def main():
         print(f"solve_ivp {method:5s} rtol {rtol:g} ({what}): {el:.3f} s ({el / span:.3f} s per simulated s), "
               f"{nfev} f-evals, {restarts} event restarts; {errors(ref, (it, iv), span)}; "
               f"kernel at the same rtol is {ratio:.0f} x faster")
+    D._steady_start = steady_start
 
 
 def dataclasses_replace_rtol(sysm, rtol):

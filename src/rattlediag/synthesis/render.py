@@ -149,6 +149,22 @@ def _window(src: Source, fs: float, b0: int, n: int):
     return u, a, np.ceil(u)[:, None] + np.arange(m)[None, :]
 
 
+def _contact_samples(src: Source, fs: float, b0: int, n: int):
+    """Samples of block ``b0..b0+n-1`` that fall inside a contact pulse of ``src``.
+
+    Returns ``(tau, ok, amp, nn)``: the time since each impact [s] on the candidate grid of
+    :func:`_window`, the mask of samples inside ``[0, tc)`` and inside the block, the impact
+    amplitudes and the sample indices; None when no pulse touches the block.
+    """
+    w = _window(src, fs, b0, n)
+    if w is None:
+        return None
+    u, a, nn = w
+    tau = (nn - u[:, None]) / fs
+    ok = (tau >= 0) & (tau < src.tc) & (nn >= b0) & (nn < b0 + n)
+    return tau, ok, a, nn
+
+
 # --------------------------------------------------------------------------- modal rendering
 def _modal_blocks(sources: Sequence[Source], path: ModalPath, fs: float, n_total: int, block: int):
     s = path.poles
@@ -194,12 +210,10 @@ def _modal_blocks(sources: Sequence[Source], path: ModalPath, fs: float, n_total
             out += yk.imag
         # samples during contact, in closed form
         for src in direct:
-            w = _window(src, fs, b0, n)
-            if w is None:
+            cs = _contact_samples(src, fs, b0, n)
+            if cs is None:
                 continue
-            u, a, nn = w
-            tau = (nn - u[:, None]) / fs
-            ok = (tau >= 0) & (tau < src.tc) & (nn >= b0) & (nn < b0 + n)
+            tau, ok, a, nn = cs
             if not np.any(ok):
                 continue
             tt = tau[ok][:, None]
@@ -214,12 +228,10 @@ def _force_block(sources: Sequence[Source], fs: float, b0: int, n: int) -> np.nd
     """Sampled contact force [N] on samples b0..b0+n-1 (``f = J (pi/(2 tc)) sin(pi tau/tc)``)."""
     out = np.zeros(n)
     for src in sources:
-        w = _window(src, fs, b0, n)
-        if w is None:
+        cs = _contact_samples(src, fs, b0, n)
+        if cs is None:
             continue
-        u, a, nn = w
-        tau = (nn - u[:, None]) / fs
-        ok = (tau >= 0) & (tau < src.tc) & (nn >= b0) & (nn < b0 + n)
+        tau, ok, a, nn = cs
         f = (math.pi / (2 * src.tc)) * np.sin(math.pi * tau / src.tc) * a[:, None]
         np.add.at(out, (nn[ok] - b0).astype(np.int64), f[ok])
     return out

@@ -41,6 +41,9 @@ half of the cases through a 300-700 Hz shaft/bearing stage (a low-pass of second
 Level: band SNR -3..+9 dB, the impact signal's power over the background's in 1-7 kHz (FFT band power; for sparse
 impacts, the SNR a train of the same impulses at one per firing would have).  Domain: 20 % resampled to 16 kHz,
 20 % to 8 kHz, 15 % clipped (peak 2-6 dB over full scale), peak level -20..-1 dBFS otherwise.
+
+Default size (100 cases per family, 7 families, plus the 14 real files): 445 s with --jobs 2 on the shared 2-core
+machine under load (--quick: 21 cases, about 16 s).
 """
 
 from __future__ import annotations
@@ -422,7 +425,8 @@ def make_case(family: str, seed: int, backgrounds: list[dict], domain: bool = Tr
         else:
             mix = mix * 10 ** (rng.uniform(-20, -1) / 20) / peak
     else:
-        mix = mix * 0.5 / (float(np.max(np.abs(mix))) or 1.0)
+        prm["gain"] = 0.5 / (float(np.max(np.abs(mix))) or 1.0)
+        mix = mix * prm["gain"]
     return dict(x=mix, fs=prm["fs_out"], background=x, added=added, times=times, amps=amps, flanks=flanks,
                 phase=phase, starts=starts, periods=periods, params=prm, y=int(family in POSITIVE))
 

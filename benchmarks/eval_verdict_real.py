@@ -185,7 +185,8 @@ def crank_phase(t_track: np.ndarray, rpm_track: np.ndarray, n: int, fs: float) -
 
 
 def excerpt(bg: dict, rng: np.random.Generator, duration_s: float):
-    """(samples, fs, crank angle [deg] per sample) of a 10-20 s excerpt (or the whole ramp)."""
+    """(samples, fs, crank angle [deg] per sample, start [s] in the file or None if tiled) of a 10-20 s excerpt
+    (or the whole ramp)."""
     x, fs = bg["x"], bg["fs"]
     if bg.get("tile"):
         n = int(duration_s * fs)
@@ -206,12 +207,12 @@ def excerpt(bg: dict, rng: np.random.Generator, duration_s: float):
             pos += m - fade
         y = out[:n]
         phase = crank_phase(np.array([0.0, 1.0]), np.repeat(np.median(bg["rpm"]), 2), n, fs)
-        return y, fs, phase
+        return y, fs, phase, None
     if x.size / fs > duration_s:
         n = int(duration_s * fs)
         s = int(rng.integers(0, x.size - n + 1))
-        return x[s:s + n].copy(), fs, crank_phase(bg["t"] - s / fs, bg["rpm"], n, fs)
-    return x.copy(), fs, crank_phase(bg["t"], bg["rpm"], x.size, fs)
+        return x[s:s + n].copy(), fs, crank_phase(bg["t"] - s / fs, bg["rpm"], n, fs), s / fs
+    return x.copy(), fs, crank_phase(bg["t"], bg["rpm"], x.size, fs), 0.0
 
 
 # ---------------------------------------------------------------- impact timing (crank-angle locked)
@@ -349,11 +350,11 @@ def make_case(family: str, seed: int, backgrounds: list[dict], domain: bool = Tr
     rng = np.random.default_rng(seed)
     bg = backgrounds[int(rng.integers(0, len(backgrounds)))]
     dur = float(rng.uniform(10.0, 20.0))
-    x, fs, phase = excerpt(bg, rng, dur)
+    x, fs, phase, start = excerpt(bg, rng, dur)
     n = x.size
     starts, periods = firing_starts(phase, fs)
     snr = float(rng.uniform(-3.0, 9.0))
-    prm: dict = dict(family=family, background=bg["name"], duration_s=round(n / fs, 2), seed=seed,
+    prm: dict = dict(family=family, background=bg["name"], duration_s=round(n / fs, 2), start_s=start, seed=seed,
                      rpm_true=float(np.median(np.diff(phase)) * fs / 6.0))
     times = amps = flanks = np.zeros(0)
     added = np.zeros(n)
@@ -369,7 +370,7 @@ def make_case(family: str, seed: int, backgrounds: list[dict], domain: bool = Tr
         ir_b = -ir_a * rng.lognormal(0.0, 0.2)  # the opposite flank: the force reverses
         times, amps, flanks = rattle_events(family, starts, periods, rng, p)
         added = render(times, amps, flanks, (ir_a, ir_b), n, fs)
-        prm.update({k: (round(v, 4) if isinstance(v, float) else v) for k, v in p.items()}, **info)
+        prm.update({k: float(v) if isinstance(v, float) else v for k, v in p.items()}, **info)
     elif family in ("tick_firing", "tick_cycle"):
         per_cycle = family == "tick_cycle"
         ph = rng.uniform(0.0, 1.0)
@@ -383,7 +384,7 @@ def make_case(family: str, seed: int, backgrounds: list[dict], domain: bool = Tr
         flanks = np.zeros(st.size, dtype=int)
         ir, info = tick_ir(rng, fs)
         added = render(times, amps, flanks, (ir,), n, fs)
-        prm.update(per="cycle" if per_cycle else "firing", phase=round(ph, 4), jitter=jit, sd=sd, **info)
+        prm.update(per="cycle" if per_cycle else "firing", phase=float(ph), jitter=float(jit), sd=float(sd), **info)
     elif family == "sparse":
         rate = rng.uniform(0.1, 1.0)
         k = max(1, rng.poisson(rate * n / fs))
@@ -393,7 +394,7 @@ def make_case(family: str, seed: int, backgrounds: list[dict], domain: bool = Tr
         stage = (rng.uniform(300, 700), rng.uniform(0.05, 0.2)) if rng.random() < 0.5 else None
         ir, info = housing_ir(rng, fs, stage=stage)
         added = render(times, amps, flanks, (ir,), n, fs)
-        prm.update(rate_per_s=round(rate, 3), n_impulses=k, **info)
+        prm.update(rate_per_s=float(rate), n_impulses=int(k), **info)
     pb = band_power(x, fs)
     if family == "sparse":
         # as loud per impulse as a one-per-firing train of them at this band SNR
@@ -405,7 +406,7 @@ def make_case(family: str, seed: int, backgrounds: list[dict], domain: bool = Tr
     else:
         g = 0.0
     added = added * g
-    prm["band_snr_dB"] = round(snr, 2) if family != "raw" else None
+    prm["band_snr_dB"] = snr if family != "raw" else None
     prm["n_impacts"] = int(times.size)
     mix = x + added
     prm["fs_out"], prm["clipped"] = int(fs), False

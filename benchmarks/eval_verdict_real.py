@@ -1,7 +1,7 @@
 """Independent judge of the rattle verdict on real backgrounds: firing-locked impacts added to real engine recordings.
 
 Run:  .venv/bin/python benchmarks/eval_verdict_real.py [--seed 910000] [--n 100] [--jobs 2] [--out report.json]
-      [--quick] [--keep DIR]
+      [--quick] [--keep DIR] [--compare earlier_report.json]
 
 Every case is written as a 16-bit PCM WAV file to a temporary folder and analysed by ``rattlediag.analyze`` (the
 API behind ``rattlediag analyze FILE --json``, no flags: the speed is estimated); the script reads ``rattle.detected``,
@@ -69,6 +69,8 @@ BAND_HZ = (1000.0, 7000.0)
 POSITIVE = ("single", "double", "chatter")
 NEGATIVE = ("raw", "tick_firing", "tick_cycle", "sparse")
 FAMILIES = POSITIVE + NEGATIVE
+IDLE_RPM = 1200.0
+"""Cases whose true median speed is at most this [rpm] count as idle (neutral rattle is an idle phenomenon)."""
 
 # Engine backgrounds: path, channel, how the speed is known.  "band": the firing line is searched between these
 # speeds [rpm] (PROVENANCE.md labels for the idle clips and the diesel; the ramps' order-2 lines read by hand).
@@ -511,7 +513,13 @@ def summarise(rows: list[dict]) -> dict:
         pr = [r["probability"] for r in rs]
         right = [r for r in rs if r.get("rpm_true") and r.get("rpm")
                  and abs(r["rpm"] / r["rpm_true"] - 1) <= 0.05]
+        idle = [r["detected"] for r in rs if r.get("rpm_true") and r["rpm_true"] <= IDLE_RPM]
+        reasons: dict = {}
+        for r in rs:
+            reasons[str(r.get("reason"))] = reasons.get(str(r.get("reason")), 0) + 1
         fam[f] = dict(n=len(rs), y=int(f in POSITIVE), detected=int(sum(det)), rate=float(np.mean(det)),
+                      n_idle=len(idle), rate_idle=float(np.mean(idle)) if idle else None,
+                      reasons=dict(sorted(reasons.items(), key=lambda kv: -kv[1])),
                       mean_p=float(np.mean(pr)), median_p=float(np.median(pr)),
                       rpm_right=len(right) / len(rs) if f != "real" else None,
                       rpm_reliable=float(np.mean([bool(r.get("rpm_reliable")) for r in rs])),
@@ -550,10 +558,11 @@ def summarise(rows: list[dict]) -> dict:
 
 def format_table(s: dict) -> str:
     """The per-family table and the reliability table as text."""
-    lines = ["family       y    n  detected  rate   mean p  median p  rpm right  rpm reliable"]
+    lines = ["family       y    n  detected  rate   idle (n)    mean p  median p  rpm right  rpm reliable"]
     for f, d in s["families"].items():
         rr = "-" if d["rpm_right"] is None else f"{d['rpm_right']:.2f}"
-        lines.append(f"{f:<11} {d['y']:>2} {d['n']:>4}  {d['detected']:>8}  {d['rate']:.2f}   {d['mean_p']:.3f}"
+        ri = "   -     " if d.get("rate_idle") is None else f"{d['rate_idle']:.2f} ({d['n_idle']:>3})"
+        lines.append(f"{f:<11} {d['y']:>2} {d['n']:>4}  {d['detected']:>8}  {d['rate']:.2f}   {ri}  {d['mean_p']:.3f}"
                      f"   {d['median_p']:.3f}     {rr:>5}      {d['rpm_reliable']:.2f}")
     lines.append(f"recall {s['recall']:.2f}, precision "
                  f"{'-' if s['precision'] is None else format(s['precision'], '.2f')}, Brier {s['brier']:.3f}, "
@@ -564,8 +573,29 @@ def format_table(s: dict) -> str:
         lines.append(f"  {b['bin']}  {b['n']:>4}  {ft}")
     for key, d in s["positives_by"].items():
         lines.append(f"positives by {key}: " + ", ".join(f"{k} {v['rate']:.2f} ({v['n']})" for k, v in d.items()))
+    for f, d in s["families"].items():
+        lines.append(f"reasons {f}: " + ", ".join(f"{k} {v}" for k, v in d.get("reasons", {}).items()))
     lines.append("negatives' false positives by background: " + ", ".join(
         f"{k} {v['rate']:.2f} ({v['n']})" for k, v in s["negatives_fp_by_background"].items()))
+    return "\n".join(lines)
+
+
+def format_compare(old: list[dict], new: list[dict]) -> str:
+    """Per family: detection rate before and after on the cases both runs share (family, seed or file), and how
+    many cases turned detected (gained) or not detected (lost)."""
+    key = lambda r: (r["family"], r.get("seed", r.get("background")))  # noqa: E731
+    before = {key(r): r for r in old if "error" not in r}
+    lines = ["family       y  shared  before  after  gained  lost  mean p before -> after"]
+    for f in FAMILIES + ("real",):
+        pairs = [(before[key(r)], r) for r in new if r["family"] == f and "error" not in r and key(r) in before]
+        if not pairs:
+            continue
+        b = [a["detected"] for a, _ in pairs]
+        a_ = [c["detected"] for _, c in pairs]
+        lines.append(f"{f:<11} {int(f in POSITIVE):>2} {len(pairs):>6}  {np.mean(b):.2f}    {np.mean(a_):.2f}  "
+                     f"{sum(1 for x, y in zip(b, a_) if y and not x):>6}  {sum(1 for x, y in zip(b, a_) if x and not y):>4}"
+                     f"  {np.mean([p['probability'] for p, _ in pairs]):.3f} -> "
+                     f"{np.mean([c['probability'] for _, c in pairs]):.3f}")
     return "\n".join(lines)
 
 
@@ -577,6 +607,8 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=None, help="write the report (JSON) here")
     ap.add_argument("--quick", action="store_true", help="3 cases per family, no real files (a smoke run)")
     ap.add_argument("--keep", type=Path, default=None, help="keep the WAV files in this folder")
+    ap.add_argument("--compare", type=Path, default=None,
+                    help="an earlier --out report of the same seeds: per-family rates before/after, flips")
     args = ap.parse_args(argv)
     if not REAL.is_dir():
         print(f"skipped: {REAL.relative_to(REPO.parent)} is absent (the real recordings are needed)")
@@ -604,6 +636,8 @@ def main(argv=None) -> int:
         print("real non-rattle files: " + ", ".join(
             f"{Path(r['background']).name} {'DETECTED' if r.get('detected') else 'no'} p={r.get('probability', float('nan')):.2f}"
             for r in reals))
+    if args.compare:
+        print(format_compare(json.loads(args.compare.read_text())["cases"], rows))
     errs = [r for r in rows if "error" in r]
     for r in errs:
         print(f"error: {r['family']} {r.get('seed')}: {r['error']}")

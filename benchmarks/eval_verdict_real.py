@@ -4,10 +4,13 @@ Run:  .venv/bin/python benchmarks/eval_verdict_real.py [--seed 910000] [--n 100]
       [--quick] [--keep DIR] [--compare earlier_report.json]
 
 Every case is written as a 16-bit PCM WAV file to a temporary folder and analysed by ``rattlediag.analyze`` (the
-API behind ``rattlediag analyze FILE --json``, no flags: the speed is estimated); the script reads ``rattle.detected``,
-``rattle.probability`` and ``rpm`` and reports, per family, the detection rate (positives) or the false-positive rate
-(negatives), the mean probability and the rate at which the estimated speed is right (5 %), plus a reliability table
-of the probabilities over all cases (bins 0-0.1 .. 0.9-1: fraction that is rattle) and the Brier score.
+API behind ``rattlediag analyze FILE --json``, no flags: the speed is estimated); the script reads
+``rattle.detected``, ``rattle.probability``, ``rattle.features.n_impacts`` and ``rpm`` and reports, per family, the
+detection rate (positives) or the false-positive rate (negatives), the same at idle, the mean probability, the rate
+at which the estimated speed is right (5 %), the verdict's reasons and, for the positives, the impact recall
+(impacts found over impacts added, median; chatter counts every bounce), plus a reliability table of the
+probabilities over all cases (bins 0-0.1 .. 0.9-1: fraction that is rattle) and the Brier score.  ``--compare``
+puts an earlier report of the same seeds beside it (rates before/after, cases gained and lost).
 
 INDEPENDENCE.  Nothing here comes from the project's renderer or training set (``rattlediag.testing``,
 ``rattlediag.synthesis``): the impact timing, the impulse responses, the mixing and the domain randomisation are
@@ -16,12 +19,12 @@ their own constants.  The only project code used is ``rattlediag.analyze`` (the 
 makes (seeds from 910000 by default) MUST NOT be used for training or tuning the verdict: they are a held-out judge.
 
 Backgrounds: every real engine recording in ``../shared/data/real`` (the six antberg clips including the four fast
-ramps, the rigsofrods diesel idle, the ansys run-up).  The speed that places the impacts is the recording's own:
-the ansys rpm channel, else a harmonic-sum estimate written here (one speed for the constant-speed clips, a
-smooth track for the ramps), searched in a band around each file's label (PROVENANCE.md; the ramps' order-2 lines
-read by hand): antberg idle 798.8 and 799.0 rpm, rigsofrods 1019 rpm (PROVENANCE: about 1010).  The ansys run-up is cut into 10-20 s excerpts; the
-constant-speed clips (antberg idle, 2 s; rigsofrods, 4 s) are tiled from random segments with 40 ms equal-power
-cross-fades to 10-20 s; the 2 s ramps are used whole (tiling a ramp would make a saw-tooth speed).
+ramps, the rigsofrods diesel idle, the ansys run-up). The speed that places the impacts is the recording's own: the
+ansys rpm channel, else a harmonic-sum estimate written here (one speed for the constant-speed clips, a smooth track
+for the ramps), searched in a band around each file's label (PROVENANCE.md; the ramps' order-2 lines read by hand):
+antberg idle 798.8 and 799.0 rpm, rigsofrods 1019 rpm (PROVENANCE: about 1010). The ansys run-up is cut into 10-20 s
+excerpts; the constant-speed clips (antberg idle, 2 s; rigsofrods, 4 s) are tiled from random segments with 40 ms
+equal-power cross-fades to 10-20 s; the 2 s ramps are used whole (tiling a ramp would make a saw-tooth speed).
 
 Families (y = 1 rattle, y = 0 not):
   single   (1) one impact per firing period at one crank phase (single-sided neutral rattle)
@@ -466,7 +469,9 @@ def _verdict(path: Path, args: list | None = None) -> dict:
         except Exception as exc:  # noqa: BLE001 - a failure is a result of the judged code, reported as such
             return dict(error=f"{type(exc).__name__}: {exc}")
     r, rat = d["rpm"], d["rattle"]
+    feats = rat.get("features") or {}
     return dict(detected=bool(rat["detected"]), probability=float(rat["probability"]), reason=rat.get("reason"),
+                impacts_found=feats.get("n_impacts"),
                 evidence=rat.get("evidence"), locked=rat.get("locked"), rpm=r.get("median"),
                 rpm_reliable=r.get("reliable"), impacts_per_s=rat.get("impacts_per_s"))
 
@@ -501,6 +506,15 @@ def _backgrounds_cached():
 
 # ---------------------------------------------------------------- report
 
+def _median(v: list) -> float | None:
+    return float(np.median(v)) if v else None
+
+
+def _snr_bin(snr: float) -> str:
+    lo = 3 * math.floor(snr / 3)
+    return f"{lo:+d}..{lo + 3:+d}"
+
+
 def summarise(rows: list[dict]) -> dict:
     """Per-family rates, reliability table over all cases, breakdowns of the positives."""
     ok = [r for r in rows if "error" not in r]
@@ -523,6 +537,9 @@ def summarise(rows: list[dict]) -> dict:
                       mean_p=float(np.mean(pr)), median_p=float(np.median(pr)),
                       rpm_right=len(right) / len(rs) if f != "real" else None,
                       rpm_reliable=float(np.mean([bool(r.get("rpm_reliable")) for r in rs])),
+                      impact_recall=_median([r["impacts_found"] / r["n_impacts"] for r in rs
+                                             if r.get("n_impacts") and r.get("impacts_found") is not None])
+                      if f in POSITIVE else None,
                       errors=sum(1 for r in rows if r["family"] == f and "error" in r))
     bins = np.linspace(0, 1, 11)
     rel = []
@@ -536,7 +553,7 @@ def summarise(rows: list[dict]) -> dict:
     pos = [r for r in ok if r["y"] == 1]
     brk = {}
     for key, fn in (("background", lambda r: r["background"]),
-                    ("band_snr_dB", lambda r: f"{3 * math.floor(r['band_snr_dB'] / 3):+d}..{3 * math.floor(r['band_snr_dB'] / 3) + 3:+d}"),
+                    ("band_snr_dB", lambda r: _snr_bin(r["band_snr_dB"])),
                     ("stage", lambda r: "stage" if "stage_Hz" in r else "direct"),
                     ("fs_out", lambda r: str(int(r["fs_out"]))),
                     ("clipped", lambda r: str(r["clipped"]))):
@@ -573,6 +590,8 @@ def format_table(s: dict) -> str:
         lines.append(f"  {b['bin']}  {b['n']:>4}  {ft}")
     for key, d in s["positives_by"].items():
         lines.append(f"positives by {key}: " + ", ".join(f"{k} {v['rate']:.2f} ({v['n']})" for k, v in d.items()))
+    lines.append("impact recall (median found/true impacts): " + ", ".join(
+        f"{f} {d['impact_recall']:.2f}" for f, d in s["families"].items() if d.get("impact_recall") is not None))
     for f, d in s["families"].items():
         lines.append(f"reasons {f}: " + ", ".join(f"{k} {v}" for k, v in d.get("reasons", {}).items()))
     lines.append("negatives' false positives by background: " + ", ".join(
@@ -592,8 +611,10 @@ def format_compare(old: list[dict], new: list[dict]) -> str:
             continue
         b = [a["detected"] for a, _ in pairs]
         a_ = [c["detected"] for _, c in pairs]
+        gained = sum(1 for x, y in zip(b, a_) if y and not x)
+        lost = sum(1 for x, y in zip(b, a_) if x and not y)
         lines.append(f"{f:<11} {int(f in POSITIVE):>2} {len(pairs):>6}  {np.mean(b):.2f}    {np.mean(a_):.2f}  "
-                     f"{sum(1 for x, y in zip(b, a_) if y and not x):>6}  {sum(1 for x, y in zip(b, a_) if x and not y):>4}"
+                     f"{gained:>6}  {lost:>4}"
                      f"  {np.mean([p['probability'] for p, _ in pairs]):.3f} -> "
                      f"{np.mean([c['probability'] for _, c in pairs]):.3f}")
     return "\n".join(lines)
@@ -634,8 +655,8 @@ def main(argv=None) -> int:
     reals = [r for r in rows if r["family"] == "real"]
     if reals:
         print("real non-rattle files: " + ", ".join(
-            f"{Path(r['background']).name} {'DETECTED' if r.get('detected') else 'no'} p={r.get('probability', float('nan')):.2f}"
-            for r in reals))
+            f"{Path(r['background']).name} {'DETECTED' if r.get('detected') else 'no'} "
+            f"p={r.get('probability', float('nan')):.2f}" for r in reals))
     if args.compare:
         print(format_compare(json.loads(args.compare.read_text())["cases"], rows))
     errs = [r for r in rows if "error" in r]

@@ -225,6 +225,11 @@ IMPACT_MIN_PROMINENCE_DB = 9.0
 """... and rises at least this far above the envelope minima on either side [dB] (one ring-down, one impact)."""
 
 
+def _refractory_s(f_fire: float) -> float:
+    """Refractory time of the impact detector [s]: max(3 ms, 1/8 of the firing period) (see :func:`detect_impacts`)."""
+    return max(3e-3, 0.125 / max(f_fire, 1e-3))
+
+
 def detect_impacts(env: np.ndarray, fs_env: float, firing_hz: np.ndarray | float) -> np.ndarray:
     """Impact instants in the impact-band envelope.
 
@@ -263,8 +268,7 @@ def detect_impacts(env: np.ndarray, fs_env: float, firing_hz: np.ndarray | float
         if not floor > 0:
             return np.zeros(0, dtype=int)
     f_fire = float(np.median(firing_hz))
-    refr = max(3e-3, 0.125 / max(f_fire, 1e-3))
-    dist = max(1, int(refr * fs_env))
+    dist = max(1, int(_refractory_s(f_fire) * fs_env))
     # prominence judged within +-1 firing period (the minima between impacts); long envelopes
     # are processed in overlapping chunks of float64, which this window makes exact
     wlen = 2 * max(int(fs_env / max(f_fire, 1e-3)), dist) + 1
@@ -282,10 +286,24 @@ def detect_impacts(env: np.ndarray, fs_env: float, firing_hz: np.ndarray | float
 
 
 IMPACT_MIN_SUBBAND_DB = 6.0
-"""At an impact every sub-band envelope rises at least this far above its background [dB]."""
+"""At an impact every sub-band envelope rises at least this far above its background [dB] ..."""
 IMPACT_MAX_SPREAD_DB = 12.0
 """... and the sub-band rises differ by at most this much [dB] (combustion noise rises in the
 low kHz only, knock around its cavity resonance only)."""
+IMPACT_MIN_RISING_SUBBANDS = 2
+"""... or, for an impact of :data:`IMPACT_MIN_ONSET_ABRUPT_DB` onset, at least this many adjacent sub-bands
+rise so (the spread taken over them).  A rattle reaching the housing through a shaft/bearing stage
+(docs/physics.md#stage, default 450 Hz) is low-passed at -40 dB/decade above it: the top sub-band
+(4-8 kHz) holds 20-40 dB less of it than the bottom one and, over an engine's noise, does not rise
+(the default render at 800 rpm with its engine noise: rises of 25 / 19 / 4 dB, none of its 267
+impacts passes the three-band test)."""
+IMPACT_MIN_ONSET_ABRUPT_DB = 15.0
+"""Onset rise [dB] (:func:`_onset_rise_db`) that lets an impact ring only :data:`IMPACT_MIN_RISING_SUBBANDS`
+adjacent sub-bands.  Combustion noise also rises in the low kHz only; what tells it from a low-passed
+impact is the build-up: a burst growing with the pressure rise over 1-2 ms rises 9-13 dB in
+IMPACT_ONSET_S (10th-90th percentile of synthetic bursts passing the onset test: 9.4-13.4 dB; the
+few candidates of the real idle recordings here: 9-10.4 dB), an impact of ~0.1 ms contact seen
+through the 400 Hz envelope filter 18-23 dB (the default render's stage-path impacts)."""
 
 
 IMPACT_ONSET_S = 2e-3
@@ -304,13 +322,45 @@ tried and rejected: the rise profile of a genuine broadband impact also spreads 
 narrow resonance from several housing modes."""
 
 
-def _onset_rise_db(env: np.ndarray, fs_env: float, events: np.ndarray) -> np.ndarray:
-    """Rise of the envelope from IMPACT_ONSET_S before each event to the event [dB]."""
+IMPACT_EDGE_DB = 6.0
+"""The onset is judged at the first envelope maximum on the event's rising edge that comes within this
+much of the event's peak [dB] (see :func:`_onset_rise_db`)."""
+
+
+def _onset_rise_db(env: np.ndarray, fs_env: float, events: np.ndarray, window: int = 0) -> np.ndarray:
+    """Rise of the envelope over IMPACT_ONSET_S into the first maximum of each event's rising edge [dB].
+
+    The rising edge is the stretch from the envelope's lowest point within ``window`` samples
+    before the event, and after the previous event (the trough after its ring-down, or the
+    background), to the event (its largest peak; ``events`` sorted).  On it, the first local maximum within :data:`IMPACT_EDGE_DB` of the event's
+    peak is where the impact arrived: an impact's envelope jumps there within its contact time
+    (~0.1 ms), but its largest peak can come later, on a plateau held 2-4 ms by the beating of
+    several housing modes or by a shaft/bearing stage ringing at a few hundred Hz
+    (docs/physics.md#stage); the rise into that later maximum is the plateau's few dB.  A smooth
+    combustion-noise burst has one maximum on its edge, its peak, and is judged there as before
+    (``window = 0``: the rise from IMPACT_ONSET_S before the event to the event).
+    """
     if events.size == 0:
         return np.zeros(0)
     k = max(1, int(round(IMPACT_ONSET_S * fs_env)))
-    pre = env[np.maximum(events - k, 0)]
-    return 20.0 * np.log10(np.maximum(env[events], 1e-30) / np.maximum(pre, 1e-30))
+    w = max(0, int(window))
+    n = env.size
+    j = np.clip(events[:, None] - np.arange(w, -1, -1)[None, :], 0, n - 1)  # oldest .. the event
+    e = np.asarray(env[j], dtype=float)
+    before = np.asarray(env[np.maximum(j - 1, 0)], dtype=float)
+    after = np.asarray(env[np.minimum(j + 1, n - 1)], dtype=float)
+    col = np.arange(w + 1)[None, :]
+    # the edge starts after the previous event (its ring-down is not this one's rise) ...
+    prev = np.concatenate(([-(w + 1)], events[:-1]))
+    e = np.where(j > prev[:, None], e, np.inf)
+    # ... at the lowest point since then
+    on_edge = col >= np.argmin(e, axis=1)[:, None]
+    near_peak = e >= e[:, -1:] * 10.0 ** (-IMPACT_EDGE_DB / 20.0)
+    arrival = on_edge & near_peak & (((e >= before) & (e >= after)) | (col == w))
+    first = np.argmax(arrival, axis=1)  # the event itself (col w) always qualifies
+    ja = j[np.arange(j.shape[0]), first]
+    pre = np.asarray(env[np.maximum(ja - k, 0)], dtype=float)
+    return 20.0 * np.log10(np.maximum(np.asarray(env[ja], dtype=float), 1e-30) / np.maximum(pre, 1e-30))
 
 
 def _subsample(e: np.ndarray, n_max: int = 1_000_000) -> np.ndarray:
@@ -336,12 +386,33 @@ def _event_excess(events: np.ndarray, inp: "RattleInputs"):
     return ex.max(axis=1) - ex.min(axis=1), ex
 
 
+def _broadband(excess: np.ndarray) -> np.ndarray:
+    """Whether each event's sub-band rises (rows of ``excess`` [dB], sub-bands low to high) ring enough bands
+    for an abrupt impact (:data:`IMPACT_MIN_ONSET_ABRUPT_DB`).
+
+    The sub-bands rising by :data:`IMPACT_MIN_SUBBAND_DB` or more must be at least
+    :data:`IMPACT_MIN_RISING_SUBBANDS` and adjacent (a run, no gap), and their rises may differ by at
+    most :data:`IMPACT_MAX_SPREAD_DB`.
+    """
+    up = excess >= IMPACT_MIN_SUBBAND_DB
+    n_up = up.sum(axis=1)
+    first = np.argmax(up, axis=1)
+    last = excess.shape[1] - 1 - np.argmax(up[:, ::-1], axis=1)
+    contiguous = (last - first + 1) == n_up
+    hi = np.where(up, excess, -np.inf).max(axis=1)
+    lo = np.where(up, excess, np.inf).min(axis=1)
+    return (n_up >= IMPACT_MIN_RISING_SUBBANDS) & contiguous & (hi - lo <= IMPACT_MAX_SPREAD_DB)
+
+
 def impacts(inp: "RattleInputs", f_fire: float) -> np.ndarray:
     """Impacts of the impact-band envelope: candidate peaks (:func:`detect_impacts`) that ring the
-    whole band and start abruptly.
+    band and start abruptly.
 
-    An impact rings the whole band (every sub-band rises, none far more than the others) and starts
-    abruptly (contact ~0.1 ms): the envelope rises steeply just before its peak.
+    An impact starts abruptly (contact ~0.1 ms): the envelope rises steeply into the first maximum of
+    its rising edge (:func:`_onset_rise_db`).  It rings the whole band (every sub-band rises, none far
+    more than the others), or, if it is abrupt enough to be no combustion burst
+    (:data:`IMPACT_MIN_ONSET_ABRUPT_DB`), at least two adjacent sub-bands (:func:`_broadband`: a rattle
+    low-passed by a shaft/bearing stage).
 
     Parameters
     ----------
@@ -358,10 +429,14 @@ def impacts(inp: "RattleInputs", f_fire: float) -> np.ndarray:
     env = np.asarray(inp.env)
     events = detect_impacts(env, inp.fs_env, f_fire)
     spread, excess_ev = _event_excess(events, inp)
-    onset = _onset_rise_db(env, inp.fs_env, events)
+    # the edge is looked for up to a quarter of the firing period back: a cluster of impacts (chatter,
+    # bounces) a few ms apart is one candidate at its largest peak, which may come 10 ms after its first
+    edge_window = int(0.25 / max(float(np.median(f_fire)), 1e-3) * inp.fs_env)
+    onset = _onset_rise_db(env, inp.fs_env, events, edge_window)
     keep = onset >= IMPACT_MIN_ONSET_DB
     if excess_ev is not None:
-        keep &= (excess_ev.min(axis=1) >= IMPACT_MIN_SUBBAND_DB) & (spread <= IMPACT_MAX_SPREAD_DB)
+        every = (excess_ev.min(axis=1) >= IMPACT_MIN_SUBBAND_DB) & (spread <= IMPACT_MAX_SPREAD_DB)
+        keep &= every | (_broadband(excess_ev) & (onset >= IMPACT_MIN_ONSET_ABRUPT_DB))
     return events[keep]
 
 
@@ -371,6 +446,61 @@ def _rayleigh_p(n: int, r: float) -> float:
         return 1.0
     rn = n * r
     return float(min(1.0, math.exp(math.sqrt(1 + 4 * n + 4 * (n * n - rn * rn)) - (1 + 2 * n))))
+
+
+PHASE_CHUNK_S = 4.0
+"""Crank-angle phases are compared within chunks of at least this length [s] (see :func:`chunked_locking`)."""
+
+
+def phase_chunks(t_s: np.ndarray, duration_s: float, chunk_s: float = PHASE_CHUNK_S) -> np.ndarray:
+    """Chunk index of each time: ``floor(duration / chunk_s)`` equal chunks (one below twice ``chunk_s``)."""
+    n_c = max(1, int(duration_s // chunk_s))
+    return np.minimum((np.asarray(t_s, dtype=float) / max(duration_s, 1e-12) * n_c).astype(int), n_c - 1)
+
+
+def chunked_locking(phases: np.ndarray, chunk: np.ndarray, harmonic: int = 1) -> tuple[float, float, np.ndarray]:
+    """Phase locking of impacts judged chunk by chunk: resultant, p-value, each chunk's mean phase.
+
+    The crank angle of a tacholess recording is the integral of an estimated speed: an error of
+    0.1 % drifts the firing phase by a whole period within 1000 firings (40 s at idle), which would
+    smear impacts locked to the true crank angle over all phases of a long record.  Within a chunk
+    of :data:`PHASE_CHUNK_S` (107 firings at 800 rpm) the drift stays a small fraction of a period,
+    so each chunk keeps its own phase reference.  The resultant is the impact-weighted RMS of the
+    chunks' resultants, ``sqrt(sum n_c R_c^2 / sum n_c)`` (Rayleigh's ``Z_c = n_c R_c^2`` summed);
+    the p-value combines the chunks' Rayleigh p-values (:func:`_rayleigh_p`) by Fisher's method,
+    ``-2 sum ln p_c ~ chi^2(2C)``.  With one chunk both are the whole record's.
+
+    Parameters
+    ----------
+    phases : ndarray
+        Phases [rad].
+    chunk : ndarray of int
+        Chunk index of each phase (:func:`phase_chunks`).
+    harmonic : int
+        1: the firing-cycle phase; 2: the doubled phase (two clusters half a period apart).
+
+    Returns
+    -------
+    (float, float, ndarray)
+        Resultant (0..1), p-value, and the mean phase of each chunk [rad] (0 for an empty chunk).
+    """
+    from scipy.stats import chi2
+
+    phases = np.asarray(phases, dtype=float)
+    if phases.size == 0:
+        return 0.0, 1.0, np.zeros(0)
+    n_c = int(chunk.max()) + 1
+    z = np.bincount(chunk, weights=np.cos(harmonic * phases), minlength=n_c) \
+        + 1j * np.bincount(chunk, weights=np.sin(harmonic * phases), minlength=n_c)
+    cnt = np.bincount(chunk, minlength=n_c)
+    r_c = np.abs(z) / np.maximum(cnt, 1)
+    lock = float(math.sqrt(max(float(np.sum(cnt * r_c ** 2)) / phases.size, 0.0)))
+    if n_c == 1:
+        p = _rayleigh_p(phases.size, float(r_c[0]))
+    else:
+        lp = [math.log(max(_rayleigh_p(int(c), float(r)), 1e-300)) for c, r in zip(cnt, r_c) if c >= 2]
+        p = float(chi2.sf(-2.0 * sum(lp), 2 * len(lp))) if lp else 1.0
+    return lock, p, np.angle(z) / harmonic
 
 
 def _sides(hist: np.ndarray) -> str:
@@ -606,14 +736,27 @@ def rattle_features(
     pk = impacts(inp, f_fire)
     n_fire = max(float(fo * (theta_env[-1] - theta_env[0]) / (2 * math.pi)), 1e-9) if env.size > 1 else 1e-9
     m = float(np.mean(env, dtype=float)) if env.size else 0.0
-    acc = 0j
+    # the firing-order modulation and the impacts' phases are judged per chunk (chunked_locking: a
+    # tacholess crank angle drifts over a long record)
+    n_chunks = max(1, int(dur // PHASE_CHUNK_S))
+    bounds = np.linspace(0, env.size, n_chunks + 1).astype(int)
+    acc2 = 0.0
     ck = 1 << 18
-    for a in range(0, env.size, ck):  # chunks: no complex copy of a long envelope
-        acc += complex(np.sum(env[a : a + ck] * np.exp(-1j * fo * theta_env[a : a + ck])))
-    mod = float(abs(acc / env.size) / m) if m > 0 else 0.0
+    for c0, c1 in zip(bounds[:-1], bounds[1:]):
+        acc = 0j
+        for a in range(c0, c1, ck):  # no complex copy of a long envelope
+            b = min(a + ck, c1)
+            acc += complex(np.sum(env[a:b] * np.exp(-1j * fo * theta_env[a:b])))
+        acc2 += abs(acc) ** 2 / max(c1 - c0, 1)
+    mod = float(math.sqrt(acc2 / max(env.size, 1)) / m) if m > 0 else 0.0
     phases = np.mod(fo * theta_env[pk], 2 * math.pi)
-    lock = float(np.abs(np.mean(np.exp(1j * phases)))) if pk.size else 0.0
-    lock2 = float(np.abs(np.mean(np.exp(2j * phases)))) if pk.size else 0.0
+    chunk = phase_chunks(pk / inp.fs_env, dur)
+    lock, p1, ref1 = chunked_locking(phases, chunk, 1)
+    lock2, p2, ref2 = chunked_locking(phases, chunk, 2)
+    if n_chunks > 1 and pk.size:
+        # the histogram with each chunk's phases turned to the first chunk's reference (by the stronger harmonic)
+        ref = ref1 if lock >= lock2 else ref2
+        phases = np.mod(phases - ref[chunk] + ref[0], 2 * math.pi)
     hist, edges = np.histogram(np.degrees(phases), bins=n_bins, range=(0.0, 360.0))
     # the background from at most ~2e6 samples, as in detect_impacts (no copy of a long envelope)
     med = float(np.percentile(env[:: max(1, env.size // 2_000_000)], IMPACT_FLOOR_PERCENTILE)) if env.size else 0.0
@@ -638,8 +781,7 @@ def rattle_features(
     multi = float(np.mean(counts >= 2)) if counts.size else 0.0
     amp_sd = float(np.std(np.log(np.maximum(env[pk].astype(float), 1e-30)))) if pk.size >= 3 else 0.0
     cyc_len = 2 * math.pi * (strokes / 2.0)  # one engine cycle [rad]
-    cyc_lock = float(np.abs(np.mean(np.exp(1j * 2 * math.pi * np.mod(theta_env[pk], cyc_len) / cyc_len)))) \
-        if pk.size else 0.0
+    cyc_lock = chunked_locking(2 * math.pi * np.mod(theta_env[pk], cyc_len) / cyc_len, chunk)[0] if pk.size else 0.0
     rpm_med = float(np.median(rpm_env)) if np.size(rpm_env) else 0.0
     f_line, line_prom, fire_prom = envelope_line(env, inp.fs_env, f_fire if rpm_med > 0 else None)
     f_imp, r_imp = impact_periodicity(pk / inp.fs_env)
@@ -658,7 +800,7 @@ def rattle_features(
         impacts_per_s=float(pk.size / dur) if dur > 0 else 0.0,
         impacts_per_cycle=float(pk.size / cycles) if cycles > 0 else 0.0,
         n_impacts=int(pk.size),
-        phase_locking_p=min(1.0, 2.0 * min(_rayleigh_p(pk.size, lock), _rayleigh_p(pk.size, lock2))),
+        phase_locking_p=min(1.0, 2.0 * min(p1, p2)),
         phase_locking_2=lock2,
         phase_hist_deg=tuple(float(c) for c in 0.5 * (edges[1:] + edges[:-1])),
         phase_hist=tuple(int(h) for h in hist),

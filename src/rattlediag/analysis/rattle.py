@@ -408,11 +408,15 @@ def impacts(inp: "RattleInputs", f_fire: float) -> np.ndarray:
     """Impacts of the impact-band envelope: candidate peaks (:func:`detect_impacts`) that ring the
     band and start abruptly.
 
-    An impact starts abruptly (contact ~0.1 ms): the envelope rises steeply into the first maximum of
-    its rising edge (:func:`_onset_rise_db`).  It rings the whole band (every sub-band rises, none far
-    more than the others), or, if it is abrupt enough to be no combustion burst
-    (:data:`IMPACT_MIN_ONSET_ABRUPT_DB`), at least two adjacent sub-bands (:func:`_broadband`: a rattle
-    low-passed by a shaft/bearing stage).
+    An impact starts abruptly (contact ~0.1 ms) and rings the whole band (every sub-band rises, none
+    far more than the others): its envelope rises by IMPACT_MIN_ONSET_DB within IMPACT_ONSET_S into
+    its peak.  Through a shaft/bearing stage (docs/physics.md#stage) the peak can come 2-4 ms after
+    the jump, on a plateau, and the top sub-band may not rise at all: an event whose rising edge
+    jumps by :data:`IMPACT_MIN_ONSET_ABRUPT_DB` (:func:`_onset_rise_db` with the edge window) counts
+    too, and may ring only two adjacent sub-bands (:func:`_broadband`).  The edge measure is not used
+    at the lower threshold: in the envelope of a noise burst (combustion) the first maximum of the edge
+    is a random fluctuation, and at 9 dB it passed 60-75 % of synthetic bursts (into the peak: 25 %;
+    at 15 dB about 15 %), which doubled the "impacts" found in rendered engine noise.
 
     Parameters
     ----------
@@ -432,11 +436,12 @@ def impacts(inp: "RattleInputs", f_fire: float) -> np.ndarray:
     # the edge is looked for up to a quarter of the firing period back: a cluster of impacts (chatter,
     # bounces) a few ms apart is one candidate at its largest peak, which may come 10 ms after its first
     edge_window = int(0.25 / max(float(np.median(f_fire)), 1e-3) * inp.fs_env)
-    onset = _onset_rise_db(env, inp.fs_env, events, edge_window)
-    keep = onset >= IMPACT_MIN_ONSET_DB
+    edge = _onset_rise_db(env, inp.fs_env, events, edge_window)
+    abrupt = edge >= IMPACT_MIN_ONSET_ABRUPT_DB
+    keep = abrupt | (_onset_rise_db(env, inp.fs_env, events) >= IMPACT_MIN_ONSET_DB)
     if excess_ev is not None:
         every = (excess_ev.min(axis=1) >= IMPACT_MIN_SUBBAND_DB) & (spread <= IMPACT_MAX_SPREAD_DB)
-        keep &= every | (_broadband(excess_ev) & (onset >= IMPACT_MIN_ONSET_ABRUPT_DB))
+        keep &= every | (_broadband(excess_ev) & abrupt)
     return events[keep]
 
 

@@ -275,3 +275,15 @@ def test_combustion_bursts_in_the_low_khz_are_not_impacts_but_stage_path_impacts
     both = analyze_array(orders + 0.05 * bursts + floor + rattle, fs, speed=SpeedSource(rpm=f_fire * 30.0))
     assert both.features.impacts_per_firing > 0.8  # 0.88 measured; before the abrupt-onset rule: none
     assert both.features.min_subband_excess_dB < 6.0  # precondition: the top sub-band does not rise
+
+
+def test_onset_in_blocks_equals_onset_at_once(monkeypatch):
+    # a one-hour record has ~1e5 candidates: they are judged in blocks of bounded memory, with the same result
+    from rattlediag.analysis import rattle as R
+
+    rng = np.random.default_rng(0)
+    env = np.abs(rng.normal(size=100_000)) + 0.01
+    ev = np.sort(rng.choice(np.arange(50, env.size), 9000, replace=False))
+    whole = R._onset_rise_db(env, 4000.0, ev, 37)
+    monkeypatch.setattr(R, "ONSET_BLOCK", 1000)
+    assert np.array_equal(R._onset_rise_db(env, 4000.0, ev, 37), whole)

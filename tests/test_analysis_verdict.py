@@ -259,3 +259,28 @@ def test_compressed_formats_go_to_librosa_with_a_clear_error(cli, tmp_path):
     r = cli("analyze", p)
     assert r.exit_code == 2
     assert "libsndfile cannot read .m4a" in r.stderr and r.stderr.count("\n") == 1
+
+
+def test_rule_verdicts_state_the_training_rate_of_rattle():
+    # a rule that decides "no rattle" on too little evidence states how often such cases were rattle in training
+    from types import SimpleNamespace
+
+    from rattlediag.analysis.rattle import CALIBRATED_RULES, rule_probability
+    from rattlediag.testing.training import rule_rates
+
+    y = [True, False, False, False, True, False]
+    v = [SimpleNamespace(reason=r) for r in ("sparse", "sparse", "sparse", "no_impacts", "model", "not_locked")]
+    rates = rule_rates(y, v)
+    assert rates["sparse"] == pytest.approx((1 + 1) / (3 + 2), abs=1e-3)  # Laplace: (k + 1) / (n + 2)
+    assert rates["no_impacts"] == pytest.approx(1 / 3, abs=1e-3)
+    assert rates["periodic_non_engine"] == pytest.approx(0.5)  # no case: 1/2
+    assert rule_probability("sparse", 0.1, rates) == pytest.approx(0.4)
+    assert rule_probability("not_locked", 0.3, rates) == 0.3  # a contradiction with rattle keeps its cap
+    assert rule_probability("model", 0.8, rates) == 0.8
+    assert rule_probability("sparse", 0.1, {}) == 0.1  # nothing shipped: the cap
+    # the shipped rates say "less likely than not" (the rules never detect): a rate above 1/2 would contradict it
+    from rattlediag.analysis import _rattle_model
+
+    shipped = getattr(_rattle_model, "RULE_RATES", {})
+    assert set(shipped) <= set(CALIBRATED_RULES)
+    assert all(0.0 < r < 0.5 for r in shipped.values())

@@ -76,7 +76,7 @@ class RattleInputs:
 
 
 FEATURE_NAMES = (
-    "firing_occupancy", "phase_locking_max", "min_subband_excess_dB", "log_band_kurtosis", "peak_prominence_dB",
+    "firing_occupancy", "phase_locking_max", "second_subband_excess_dB", "log_band_kurtosis", "peak_prominence_dB",
     "multi_impact_fraction", "envelope_modulation",
 )
 """The classifier's inputs (:meth:`RattleFeatures.vector`): a handful of physical features, see
@@ -95,6 +95,9 @@ class RattleFeatures:
         has a flat force spectrum to several kHz and rings all housing modes at once, so it
         stands out in every sub-band; combustion noise stands out only in the low kHz, knock
         only around its cavity resonance.
+    second_subband_excess_dB : float
+        The same excess in the second strongest of the three sub-bands [dB]: an impact rings at least two
+        (through a shaft/bearing stage the top one may not rise, see :data:`IMPACT_MIN_RISING_SUBBANDS`).
     firing_occupancy : float
         Fraction of firing periods that hold at least one impact (rattle at idle repeats
         every firing; knock is sporadic).
@@ -205,6 +208,7 @@ class RattleFeatures:
     impact_rate_Hz: float = 0.0
     impact_rate_locking: float = 0.0
     impact_rate_order: float = 0.0
+    second_subband_excess_dB: float = 0.0
 
     def vector(self) -> np.ndarray:
         """The classifier's input, in the order of :data:`FEATURE_NAMES`."""
@@ -322,12 +326,15 @@ tried and rejected: the rise profile of a genuine broadband impact also spreads 
 narrow resonance from several housing modes."""
 
 
+ONSET_BLOCK = 16384
+"""Events judged at once by :func:`_onset_rise_db`."""
 IMPACT_EDGE_DB = 6.0
 """The onset is judged at the first envelope maximum on the event's rising edge that comes within this
 much of the event's peak [dB] (see :func:`_onset_rise_db`)."""
 
 
-def _onset_rise_db(env: np.ndarray, fs_env: float, events: np.ndarray, window: int = 0) -> np.ndarray:
+def _onset_rise_db(env: np.ndarray, fs_env: float, events: np.ndarray, window: int = 0,
+                   previous: np.ndarray | None = None) -> np.ndarray:
     """Rise of the envelope over IMPACT_ONSET_S into the first maximum of each event's rising edge [dB].
 
     The rising edge is the stretch from the envelope's lowest point within ``window`` samples
@@ -338,10 +345,15 @@ def _onset_rise_db(env: np.ndarray, fs_env: float, events: np.ndarray, window: i
     several housing modes or by a shaft/bearing stage ringing at a few hundred Hz
     (docs/physics.md#stage); the rise into that later maximum is the plateau's few dB.  A smooth
     combustion-noise burst has one maximum on its edge, its peak, and is judged there as before
-    (``window = 0``: the rise from IMPACT_ONSET_S before the event to the event).
+    (``window = 0``: the rise from IMPACT_ONSET_S before the event to the event).  ``previous``: the
+    event before each (default: the one before it in ``events``).
     """
     if events.size == 0:
         return np.zeros(0)
+    if events.size > ONSET_BLOCK:  # bounded temporaries (a one-hour rattle record has ~1e5 candidates)
+        prev = np.concatenate(([-(int(window) + 1)], events[:-1]))
+        return np.concatenate([_onset_rise_db(env, fs_env, events[a:a + ONSET_BLOCK], window, prev[a:a + ONSET_BLOCK])
+                               for a in range(0, events.size, ONSET_BLOCK)])
     k = max(1, int(round(IMPACT_ONSET_S * fs_env)))
     w = max(0, int(window))
     n = env.size
@@ -351,7 +363,7 @@ def _onset_rise_db(env: np.ndarray, fs_env: float, events: np.ndarray, window: i
     after = np.asarray(env[np.minimum(j + 1, n - 1)], dtype=float)
     col = np.arange(w + 1)[None, :]
     # the edge starts after the previous event (its ring-down is not this one's rise) ...
-    prev = np.concatenate(([-(w + 1)], events[:-1]))
+    prev = np.concatenate(([-(w + 1)], events[:-1])) if previous is None else previous
     e = np.where(j > prev[:, None], e, np.inf)
     # ... at the lowest point since then
     on_edge = col >= np.argmin(e, axis=1)[:, None]
@@ -792,6 +804,7 @@ def rattle_features(
     f_imp, r_imp = impact_periodicity(pk / inp.fs_env)
     return RattleFeatures(
         min_subband_excess_dB=float(min(excess)) if excess else 0.0,
+        second_subband_excess_dB=float(sorted(excess)[-2]) if len(excess) >= 2 else (float(excess[0]) if excess else 0.0),
         firing_occupancy=min(occupancy, 1.0),
         log_min_subband_kurtosis=float(math.log(max(min(sk), 1e-3))) if sk else 0.0,
         min_subband_fraction_dB=float(10 * math.log10(max(min(inp.subband_ms), eps) / max(sum(inp.subband_ms), eps))),
@@ -1208,6 +1221,8 @@ def rattle_probability(feat: "RattleFeatures", *, model: dict | None = None) -> 
     """
     m = model or _model()
     x = feat.vector()[None, :]
+    if "lo" in m:  # the range the model was fitted on (rattlediag.testing.training.fit_quadratic)
+        x = np.clip(x, np.asarray(m["lo"]), np.asarray(m["hi"]))
     if m.get("kind") == "quadratic":
         x = quadratic_expand(x, m["mu0"], m["sd0"])
     z = (x[0] - np.asarray(m["mu"])) / np.asarray(m["sd"])
@@ -1379,6 +1394,42 @@ def non_engine_periodic(feat: RattleFeatures) -> bool:
     return not any(abs(k - m) <= 0.05 * m for m in (0.5, 1.0, 2.0))
 
 
+CALIBRATED_RULES = ("no_impacts", "sparse", "periodic_non_engine")
+"""Rules whose probability is the rate of rattle among the training cases they decide (:func:`rule_probability`)."""
+
+
+def _rule_rates() -> dict | None:
+    """The shipped per-rule rates (``RULE_RATES`` of the trained model module), None when none is shipped."""
+    from . import _rattle_model
+
+    return getattr(_rattle_model, "RULE_RATES", None)
+
+
+def rule_probability(reason: str, prob: float, rates: dict | None = None) -> float:
+    """The probability of a verdict a rule decided, calibrated.
+
+    A rule (no impacts, sparse impacts, impulses at a non-engine rate) decides "no rattle" on evidence
+    that the detector found too little of a rattle, not on evidence that there is none: among the
+    training cases it decides, some are rattle the detector could not see (faint, masked, through a
+    low-pass path).  The probability stated is that rate (``RULE_RATES``, (k + 1) / (n + 2) over the
+    training cases, :func:`rattlediag.testing.training.rule_rates`), not a fixed cap; the rules that
+    claim a contradiction with neutral rattle (``not_locked``, ``speed_unreliable``) keep their caps.
+
+    Parameters
+    ----------
+    reason : str
+        The verdict's reason.
+    prob : float
+        The capped probability.
+    rates : dict, optional
+        Reason -> rate; default the shipped ``RULE_RATES``.
+    """
+    rates = _rule_rates() if rates is None else rates
+    if rates and reason in CALIBRATED_RULES and reason in rates:
+        return float(rates[reason])
+    return prob
+
+
 def no_rattle_verdict(*, speed_reliable: bool = True, reason: str = "silence") -> RattleVerdict:
     """The verdict when there is nothing to judge (silence, no speed).
 
@@ -1398,7 +1449,7 @@ def no_rattle_verdict(*, speed_reliable: bool = True, reason: str = "silence") -
 
 
 def classify(feat: RattleFeatures, *, model: dict | None = None, speed_reliable: bool = True,
-             estimated_rpm: float | None = None) -> RattleVerdict:
+             estimated_rpm: float | None = None, rule_rates: dict | None = None) -> RattleVerdict:
     """Rattle or not, with confidence, severity, sidedness, the firing lock and the reason.
 
     Parameters
@@ -1497,6 +1548,7 @@ def classify(feat: RattleFeatures, *, model: dict | None = None, speed_reliable:
             f"({feat.impacts_per_s:.3g} per s) whose own rate the speed estimate may have taken for the firing "
             f"(a bearing defect frequency, a tick), not judged neutral gear rattle (an idle phenomenon); give the "
             f"speed (rpm) to judge the lock")
+    prob = rule_probability(reason, prob, rule_rates)
     det = reason == "model" and prob >= 0.5
     sev = severity_from_prominence(feat.peak_prominence_dB, feat.band_to_low_dB) if det else 0
     regime = (feat.sides if feat.sides in ("single_sided", "double_sided") else "irregular") if det else "no_impact"
@@ -1519,7 +1571,7 @@ def _model_speed_free() -> dict | None:
 
 
 def classify_speed_free(feat: RattleFeatures, evidence: SpeedFreeEvidence, *,
-                        model: dict | None = None) -> RattleVerdict:
+                        model: dict | None = None, rule_rates: dict | None = None) -> RattleVerdict:
     """The verdict when the engine speed is not reliable, from evidence that does not need it.
 
     Parameters
@@ -1589,6 +1641,7 @@ def classify_speed_free(feat: RattleFeatures, evidence: SpeedFreeEvidence, *,
                      f"{fo_txt} (a firing period candidate: {evidence.firing_rpm:.0f} rpm for the engine layout, or "
                      f"half: double-sided, or twice: once per revolution), in {100 * feat.firing_occupancy:.0f} % of its periods, phase resultant "
                      f"{feat.phase_locking_max:.2f}")
+    prob = rule_probability(reason, prob, rule_rates)
     det = reason == "speed_free" and prob >= 0.5 and m is not None
     sev = severity_from_prominence(feat.peak_prominence_dB, feat.band_to_low_dB) if det else 0
     regime = (feat.sides if feat.sides in ("single_sided", "double_sided") else "irregular") if det else "no_impact"

@@ -205,9 +205,18 @@ L2 = 0.1
 """Ridge weight of the quadratic logistic model (chosen on the development seeds among 0.1, 0.3, 1 and 3)."""
 
 
+CLIP_PERCENTILES = (1.0, 99.0)
+"""Range of each feature the quadratic model is fitted and evaluated on (percentiles of the training cases)."""
+
+
 def fit_quadratic(X: np.ndarray, y: np.ndarray, *, l2: float = L2, balanced: bool = BALANCED) -> dict:
-    """Quadratic logistic model: standardise, expand (:func:`quadratic_expand`), ridge logistic;
-    ``balanced``: both classes weigh the same in the fit."""
+    """Quadratic logistic model: clip each feature to the 1st..99th percentile of the training cases
+    (``lo``, ``hi``: a quadratic form extrapolates wildly; outside the range seen in training the model
+    judges a case as the nearest one it saw), standardise, expand (:func:`quadratic_expand`), ridge
+    logistic; ``balanced``: both classes weigh the same in the fit."""
+    lo = np.percentile(X, CLIP_PERCENTILES[0], axis=0)
+    hi = np.percentile(X, CLIP_PERCENTILES[1], axis=0)
+    X = np.clip(X, lo, hi)
     mu0 = X.mean(axis=0)
     sd0 = X.std(axis=0) + 1e-9
     w = None
@@ -217,12 +226,15 @@ def fit_quadratic(X: np.ndarray, y: np.ndarray, *, l2: float = L2, balanced: boo
     m["mu0"] = mu0.round(6).tolist()
     m["sd0"] = sd0.round(6).tolist()
     m["kind"] = "quadratic"
+    m["lo"] = lo.round(6).tolist()
+    m["hi"] = hi.round(6).tolist()
     return m
 
 
-def write_model_module(model: dict, path, model_speed_free: dict | None = None) -> None:
+def write_model_module(model: dict, path, model_speed_free: dict | None = None, rule_rates: dict | None = None) -> None:
     """Write the models as the Python module ``_rattle_model.py`` (no data files needed): ``MODEL`` (features on
-    a reliable speed) and ``MODEL_SPEED_FREE`` (features on the impulses' own period)."""
+    a reliable speed), ``MODEL_SPEED_FREE`` (features on the impulses' own period) and ``RULE_RATES``
+    (:func:`rule_rates`)."""
     import pprint
     from pathlib import Path
 
@@ -232,7 +244,22 @@ def write_model_module(model: dict, path, model_speed_free: dict | None = None) 
     )
     if model_speed_free is not None:
         text += f"\nMODEL_SPEED_FREE = {pprint.pformat(model_speed_free, width=110, compact=True)}\n"
+    if rule_rates is not None:
+        text += f"\nRULE_RATES = {pprint.pformat(rule_rates, width=110, compact=True)}\n"
     Path(path).write_text(text, encoding="utf-8")
+
+
+def rule_rates(y, verdicts) -> dict:
+    """Rate of rattle among the cases each calibrated rule decides (:data:`rattlediag.analysis.rattle.CALIBRATED_RULES`):
+    ``(k + 1) / (n + 2)`` for k rattle cases of n (Laplace's rule: 1/2 without cases), rounded to 3 digits."""
+    from ..analysis.rattle import CALIBRATED_RULES
+
+    y = np.asarray(y, dtype=bool)
+    out = {}
+    for r in CALIBRATED_RULES:
+        k = np.array([v.reason == r for v in verdicts])
+        out[r] = round(float((np.sum(y[k]) + 1) / (np.sum(k) + 2)), 3)
+    return out
 
 
 # --------------------------------------------------------------------------- #
@@ -463,7 +490,7 @@ def real_case(seed: int, *, rattle: bool | None = None):
 # --------------------------------------------------------------------------- #
 # fit and report
 # --------------------------------------------------------------------------- #
-def _verdicts(feats, reliable, model, model_speed_free=None):
+def _verdicts(feats, reliable, model, model_speed_free=None, rates=None):
     """The verdicts as ``analyze`` gives them: on the speed when it is reliable, else on the speed-free
     evidence (``model``/``model_speed_free`` None: the shipped models)."""
     from ..analysis.rattle import classify, classify_speed_free
@@ -479,9 +506,9 @@ def _verdicts(feats, reliable, model, model_speed_free=None):
             rel = bool(r)
             est = 30.0 * f.impacts_per_s / f.impacts_per_firing if f.impacts_per_firing > 0 else None
         if not rel and free[0] is not None:
-            out.append(classify_speed_free(free[0], free[1], model=model_speed_free))
+            out.append(classify_speed_free(free[0], free[1], model=model_speed_free, rule_rates=rates))
         else:
-            out.append(classify(f, model=model, speed_reliable=bool(rel), estimated_rpm=est))
+            out.append(classify(f, model=model, speed_reliable=bool(rel), estimated_rpm=est, rule_rates=rates))
     return out
 
 
@@ -524,14 +551,21 @@ def report(y, verdicts) -> dict:
             table.append({"bin": f"{lo:.1f}-{min(hi, 1):.1f}", "n": int(k.sum()), "mean_p": float(prob[k].mean()),
                           "rattle_fraction": float(y[k].mean())})
     brier = float(np.mean((prob - y) ** 2)) if y.size else float("nan")
+    # expected calibration error over ten equal bins: sum of n_bin / n |mean p - fraction rattle|
+    ece = 0.0
+    for lo in np.arange(10) / 10.0:
+        k = (prob >= lo) & (prob < lo + 0.1 + (1e-9 if lo >= 0.9 else 0.0))
+        if np.any(k):
+            ece += float(k.sum()) / y.size * abs(float(prob[k].mean()) - float(y[k].mean()))
     return {"n": int(y.size), "positives": int(y.sum()), "recall": tp / max(tp + fn, 1),
             "precision": tp / max(tp + fp, 1) if tp + fp else float("nan"), "false_positives": fp,
-            "brier": brier, "reliability": table}
+            "brier": brier, "ece": ece if y.size else float("nan"), "reliability": table}
 
 
 def _print(name, rep):
     print(f"{name}: n={rep['n']} positives={rep['positives']} recall={rep['recall']:.3f} "
-          f"precision={rep['precision']:.3f} false_pos={rep['false_positives']} brier={rep['brier']:.3f}")
+          f"precision={rep['precision']:.3f} false_pos={rep['false_positives']} brier={rep['brier']:.3f} "
+          f"ece={rep.get('ece', float('nan')):.3f}")
     for row in rep["reliability"]:
         print(f"    p {row['bin']}: n={row['n']:4d} mean p={row['mean_p']:.2f} observed={row['rattle_fraction']:.2f}")
 
@@ -597,9 +631,12 @@ def main(argv=None) -> None:  # pragma: no cover - offline tool
     Xt = np.array([f.vector() for f in featst])
     del FEATURE_NAMES
     m, m_sf = fit_models(X, y, rel, feats, l2=a.l2)
-    out = {"train": report(y, _verdicts(feats, rel, m, m_sf))}
+    # the calibrated rules' rates from the training cases (decided with the caps: {}), then every verdict with them
+    rates = rule_rates(y, _verdicts(feats, rel, m, m_sf, {}))
+    print("rule rates (training cases):", rates)
+    out = {"train": report(y, _verdicts(feats, rel, m, m_sf, rates)), "rule_rates": rates}
     _print("train (in-sample)", out["train"])
-    vt = _verdicts(featst, relt, m, m_sf)
+    vt = _verdicts(featst, relt, m, m_sf, rates)
     out["test"] = report(yt, vt)
     _print(f"held-out seeds {TEST_SEEDS.start}..{TEST_SEEDS.start + a.test - 1} (all sources)", out["test"])
     relm = _reliable_mask(relt)
@@ -609,7 +646,7 @@ def main(argv=None) -> None:  # pragma: no cover - offline tool
             _print("  held-out, " + name, rep)
     # every held-out case through the speed-free path alone (as if no speed were reliable)
     unrel = [(False,) + tuple(r[1:]) if isinstance(r, tuple) else False for r in relt]
-    out["test_all_speed_free"] = rep = report(yt, _verdicts(featst, unrel, m, m_sf))
+    out["test_all_speed_free"] = rep = report(yt, _verdicts(featst, unrel, m, m_sf, rates))
     _print("  held-out, every case speed-free", rep)
     for src in ("synth", "render", "real"):
         k = np.array([(gg == src) if src != "real" else (gg in REAL_GROUPS) for gg in gt])
@@ -630,11 +667,11 @@ def main(argv=None) -> None:  # pragma: no cover - offline tool
         mg, mg_sf = fit_models(X[keep], y[keep], [r for r, kk in zip(rel, keep) if kk],
                                [f for f, kk in zip(feats, keep) if kk], l2=a.l2)
         rep = report(yt[kt], _verdicts([f for f, kk in zip(featst, kt) if kk], [r for r, kk in zip(relt, kt) if kk],
-                                       mg, mg_sf))
+                                       mg, mg_sf, rates))
         out["loro"][grp] = rep
         _print(f"  leave-one-recording-out {grp}", rep)
     if not a.no_write:
-        write_model_module(m, Path(__file__).resolve().parents[1] / "analysis" / "_rattle_model.py", m_sf)
+        write_model_module(m, Path(__file__).resolve().parents[1] / "analysis" / "_rattle_model.py", m_sf, rates)
         print("wrote analysis/_rattle_model.py")
     if a.report:
         Path(a.report).write_text(json.dumps(out, indent=1), encoding="utf-8")

@@ -76,7 +76,8 @@ class RattleInputs:
 
 
 FEATURE_NAMES = (
-    "firing_occupancy", "phase_locking_max", "second_subband_excess_dB", "log_band_kurtosis", "peak_prominence_dB",
+    "firing_occupancy", "phase_locking_max", "min_subband_excess_dB", "second_subband_excess_dB", "log_band_kurtosis",
+    "peak_prominence_dB",
     "multi_impact_fraction", "envelope_modulation",
 )
 """The classifier's inputs (:meth:`RattleFeatures.vector`): a handful of physical features, see

@@ -190,6 +190,7 @@ def test_onset_edge_starts_after_the_previous_impact():
     ((2.0, 3.0, 30.0), False),    # knock: its cavity resonance only
     ((20.0, 3.0, 20.0), False),   # not adjacent
     ((30.0, 10.0, 2.0), False),   # two rise, but unevenly (spread 20 dB)
+    ((25.0, 20.0, 7.4), True),    # the same at 16 kHz: the top one rises a little, the lower two are the pair
 ])
 def test_an_impact_rings_at_least_two_adjacent_sub_bands(rises, ok):
     from rattlediag.analysis.rattle import _broadband

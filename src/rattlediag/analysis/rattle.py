@@ -224,9 +224,12 @@ class RattleFeatures:
 
 IMPACT_FLOOR_PERCENTILE = 10.0
 """Percentile of the band envelope taken as the background between impacts."""
-IMPACT_MIN_RISE_DB = 12.0
-"""An impact peak stands at least this far above the background [dB]."""
-IMPACT_MIN_PROMINENCE_DB = 9.0
+IMPACT_MIN_RISE_DB = 9.0
+"""An impact peak stands at least this far above the background [dB] (9, not 12: rattle added to real idle
+recordings at 0 dB band SNR stands only 10-15 dB over their envelope, and at 12 / 9 dB the detector found a median
+15 % of such impacts, benchmarks/eval_verdict_real.py; what else passes is judged by the onset, the sub-band and the
+verdict's tests)."""
+IMPACT_MIN_PROMINENCE_DB = 6.0
 """... and rises at least this far above the envelope minima on either side [dB] (one ring-down, one impact)."""
 
 
@@ -302,13 +305,16 @@ rise so (the spread taken over them).  A rattle reaching the housing through a s
 (4-8 kHz) holds 20-40 dB less of it than the bottom one and, over an engine's noise, does not rise
 (the default render at 800 rpm with its engine noise: rises of 25 / 19 / 4 dB, none of its 267
 impacts passes the three-band test)."""
-IMPACT_MIN_ONSET_ABRUPT_DB = 15.0
+IMPACT_MIN_ONSET_ABRUPT_DB = 18.0
 """Onset rise [dB] (:func:`_onset_rise_db`) that lets an impact ring only :data:`IMPACT_MIN_RISING_SUBBANDS`
 adjacent sub-bands.  Combustion noise also rises in the low kHz only; what tells it from a low-passed
 impact is the build-up: a burst growing with the pressure rise over 1-2 ms rises 9-13 dB in
 IMPACT_ONSET_S (10th-90th percentile of synthetic bursts passing the onset test: 9.4-13.4 dB; the
 few candidates of the real idle recordings here: 9-10.4 dB), an impact of ~0.1 ms contact seen
-through the 400 Hz envelope filter 18-23 dB (the default render's stage-path impacts)."""
+through the 400 Hz envelope filter 17-22 dB (10th-90th percentile of the default render's stage-path
+impacts over its engine noise).  Of 300-2500 Hz noise bursts of 1.5 ms standard deviation
+(tests/test_analysis_rattle.py) 22 % pass at 15 dB, 4 % at 18 dB; of the default render's impacts
+at 800 rpm 99 % at 15 dB, 86 % at 18 dB."""
 
 
 IMPACT_ONSET_S = 2e-3
@@ -401,20 +407,16 @@ def _event_excess(events: np.ndarray, inp: "RattleInputs"):
 
 def _broadband(excess: np.ndarray) -> np.ndarray:
     """Whether each event's sub-band rises (rows of ``excess`` [dB], sub-bands low to high) ring enough bands
-    for an abrupt impact (:data:`IMPACT_MIN_ONSET_ABRUPT_DB`).
-
-    The sub-bands rising by :data:`IMPACT_MIN_SUBBAND_DB` or more must be at least
-    :data:`IMPACT_MIN_RISING_SUBBANDS` and adjacent (a run, no gap), and their rises may differ by at
-    most :data:`IMPACT_MAX_SPREAD_DB`.
+    for an abrupt impact (:data:`IMPACT_MIN_ONSET_ABRUPT_DB`): some :data:`IMPACT_MIN_RISING_SUBBANDS` adjacent
+    sub-bands each rise by :data:`IMPACT_MIN_SUBBAND_DB` or more, within :data:`IMPACT_MAX_SPREAD_DB` of each
+    other (whatever the others do: the top one over engine noise may rise a little or not at all).
     """
-    up = excess >= IMPACT_MIN_SUBBAND_DB
-    n_up = up.sum(axis=1)
-    first = np.argmax(up, axis=1)
-    last = excess.shape[1] - 1 - np.argmax(up[:, ::-1], axis=1)
-    contiguous = (last - first + 1) == n_up
-    hi = np.where(up, excess, -np.inf).max(axis=1)
-    lo = np.where(up, excess, np.inf).min(axis=1)
-    return (n_up >= IMPACT_MIN_RISING_SUBBANDS) & contiguous & (hi - lo <= IMPACT_MAX_SPREAD_DB)
+    k = int(IMPACT_MIN_RISING_SUBBANDS)
+    ok = np.zeros(excess.shape[0], dtype=bool)
+    for i in range(excess.shape[1] - k + 1):
+        run = excess[:, i:i + k]
+        ok |= (run.min(axis=1) >= IMPACT_MIN_SUBBAND_DB) & (run.max(axis=1) - run.min(axis=1) <= IMPACT_MAX_SPREAD_DB)
+    return ok
 
 
 def impacts(inp: "RattleInputs", f_fire: float) -> np.ndarray:
@@ -429,7 +431,7 @@ def impacts(inp: "RattleInputs", f_fire: float) -> np.ndarray:
     too, and may ring only two adjacent sub-bands (:func:`_broadband`).  The edge measure is not used
     at the lower threshold: in the envelope of a noise burst (combustion) the first maximum of the edge
     is a random fluctuation, and at 9 dB it passed 60-75 % of synthetic bursts (into the peak: 25 %;
-    at 15 dB about 15 %), which doubled the "impacts" found in rendered engine noise.
+    at 18 dB a few %), which doubled the "impacts" found in rendered engine noise.
 
     Parameters
     ----------

@@ -5,7 +5,10 @@ about 4 kHz (engine orders, speed), running moments, band energies, levels and a
 spectrogram averaged to at most ``max_display_frames`` columns.  The speed is estimated
 from it; only then the second pass filters the impact band and its three sub-bands into
 envelopes at 4 kHz and 1 kHz, so that the estimator's working memory and those envelopes
-are never held at once.  The crank angle is evaluated chunk by chunk
+are never held at once.  Once the impacts are found, a third pass reads only short windows
+at the impacts and at background instants, for the spectral breadth of the impacts
+(:mod:`rattlediag.analysis.breadth`: nothing is held but the windows; +2 % of the time of a
+2 min 16 kHz analysis).  The crank angle is evaluated chunk by chunk
 (:class:`~rattlediag.analysis.rpm.CrankAngleOnSamples`), not held.  A one-hour 48 kHz
 file needs some 11 bytes per sample at 4 kHz (benchmarks/bench_analyze.py measures the
 peak resident set).
@@ -561,8 +564,24 @@ def _speed_track(ps: _Pass, plan: _Plan, speed: SpeedSource, layout: EngineLayou
     return track, reliable, warn
 
 
+def _band_spectra(src: SignalSource, plan: _Plan, n: int, block_frames: int):
+    """``spectra(t_impacts_s, t_background_s)`` for :class:`RattleInputs`: one more pass over the signal
+    (:func:`rattlediag.analysis.breadth.power_spectra_at`), returning ``(f_hz, p_impacts, p_background)``."""
+    from .breadth import WINDOW_S, power_spectra_at, window_starts
+
+    n_win = int(round(WINDOW_S * plan.fs))
+
+    def spectra(t_imp, t_bg):
+        starts = [window_starts(t_imp, plan.fs, n), window_starts(t_bg, plan.fs, n)]
+        blocks = (b[0] * plan.pa_per_unit for b in src.blocks([plan.ch], block_frames=block_frames))
+        p_imp, p_bg = power_spectra_at(blocks, plan.fs, starts, n_win)
+        return np.fft.rfftfreq(n_win, 1.0 / plan.fs), p_imp, p_bg
+
+    return spectra
+
+
 def _rattle_stage(ps: _Pass, plan: _Plan, track: RpmTrack, reliable: bool, layout: EngineLayout,
-                  speed_free: bool | None = None):
+                  speed_free: bool | None = None, spectra=None):
     """Rattle features and the verdict; warnings about what the verdict could not use.
 
     With a reliable speed the verdict rests on the crank angle (:func:`rattlediag.analysis.rattle.classify`);
@@ -581,7 +600,7 @@ def _rattle_stage(ps: _Pass, plan: _Plan, track: RpmTrack, reliable: bool, layou
                        high_ms=ps.ms_sum["high"] / ps.n, band_hz=plan.band,
                        subband_kurtosis=tuple(sm.kurtosis for sm in ps.submom),
                        subband_ms=tuple(sm.mean_square for sm in ps.submom),
-                       subband_env=ps.sub_env, fs_subband=plan.fs / plan.q_sub)
+                       subband_env=ps.sub_env, fs_subband=plan.fs / plan.q_sub, spectra=spectra)
     features = rattle_features(inp, th[:m], r_low[0:m:64], cylinders=layout.cylinders, strokes=layout.strokes)
     est = float(np.median(track.rpm)) if track.source == "estimated" and track.rpm.size else None
     free = None
@@ -730,7 +749,8 @@ def analyze_source(
     free = None
     ospec, strongest, vk_tracks = None, [], {}
     if track is not None and not silent:
-        features, verdict, w, th, r_low, free = _rattle_stage(ps, plan, track, reliable, layout, speed_free)
+        features, verdict, w, th, r_low, free = _rattle_stage(
+            ps, plan, track, reliable, layout, speed_free, _band_spectra(src, plan, ps.n, block_frames))
         warn += w
         impuls.update({
             "envelope_modulation_firing": features.envelope_modulation,

@@ -59,6 +59,10 @@ class RattleInputs:
         RMS envelopes of the sub-bands [Pa] at ``fs_subband`` [Hz] (200 Hz low-pass).
     fs_subband : float
         Sample rate of the sub-band envelopes [Hz].
+    spectra : callable, optional
+        ``spectra(t_impacts_s, t_background_s) -> (f_hz, p_impacts, p_background)``: mean power spectra of
+        short windows at those times [Pa^2/Hz] (:func:`rattlediag.analysis.breadth.power_spectra_at`, one
+        more pass over the signal); None: ``resonances`` is not computed (0).
     """
 
     env: np.ndarray
@@ -73,12 +77,12 @@ class RattleInputs:
     subband_ms: tuple = (1.0, 1.0, 1.0)
     subband_env: tuple = ()
     fs_subband: float = 1000.0
+    spectra: object = None
 
 
 FEATURE_NAMES = (
     "firing_occupancy", "phase_locking_max", "min_subband_excess_dB", "second_subband_excess_dB", "log_band_kurtosis",
-    "peak_prominence_dB",
-    "multi_impact_fraction", "envelope_modulation",
+    "peak_prominence_dB", "multi_impact_fraction", "envelope_modulation", "resonances",
 )
 """The classifier's inputs (:meth:`RattleFeatures.vector`): a handful of physical features, see
 :class:`RattleFeatures`; the model adds their squares and pairwise products."""
@@ -171,6 +175,10 @@ class RattleFeatures:
         That resultant (0 random .. 1 strictly periodic) [-].
     impact_rate_order : float
         ``impact_rate_Hz`` in engine orders of the median speed [order].
+    resonances : float
+        Resonance peaks of the impact band that the detected impacts ring
+        (:func:`rattlediag.analysis.breadth.resonance_count`): several housing modes for a tooth impact,
+        one narrow resonance for an injector tick or a bearing impulse through one structural mode [-].
     phase_hist_deg : tuple of float
         Bin centres of the firing-cycle phase histogram [deg].
     phase_hist : tuple of int
@@ -210,6 +218,7 @@ class RattleFeatures:
     impact_rate_locking: float = 0.0
     impact_rate_order: float = 0.0
     second_subband_excess_dB: float = 0.0
+    resonances: float = 0.0
 
     def vector(self) -> np.ndarray:
         """The classifier's input, in the order of :data:`FEATURE_NAMES`."""
@@ -729,6 +738,22 @@ def impact_periodicity(t_s: np.ndarray, *, f_min: float = 5.0, f_max: float = 40
     return (float(f[k]), float(r[k]), f, r) if curve else (float(f[k]), float(r[k]))
 
 
+def _resonances(inp: RattleInputs, pk: np.ndarray, floor: float) -> int:
+    """Resonances the impacts at ``pk`` ring (:mod:`rattlediag.analysis.breadth`), against windows where the
+    envelope is at its background (at or below ``floor``, its IMPACT_FLOOR_PERCENTILE percentile)."""
+    from .breadth import resonance_count
+
+    if inp.spectra is None or pk.size < 3 or not floor > 0:
+        return 0
+    env = inp.env
+    stride = max(1, env.size // 200_000)
+    low = np.flatnonzero(np.asarray(env[::stride]) <= floor) * stride
+    if low.size < 3:
+        return 0
+    f, p_imp, p_bg = inp.spectra(pk / inp.fs_env, low / inp.fs_env)
+    return resonance_count(f, p_imp, p_bg, inp.band_hz)
+
+
 def rattle_features(
     inp: RattleInputs, theta_env: np.ndarray, rpm_env: np.ndarray, *, cylinders: int = 4, strokes: int = 4,
     n_bins: int = 36,
@@ -805,6 +830,7 @@ def rattle_features(
     rpm_med = float(np.median(rpm_env)) if np.size(rpm_env) else 0.0
     f_line, line_prom, fire_prom = envelope_line(env, inp.fs_env, f_fire if rpm_med > 0 else None)
     f_imp, r_imp = impact_periodicity(pk / inp.fs_env)
+    rings = _resonances(inp, pk, med)
     return RattleFeatures(
         min_subband_excess_dB=float(min(excess)) if excess else 0.0,
         second_subband_excess_dB=float(sorted(excess)[-2]) if len(excess) >= 2 else (float(excess[0]) if excess else 0.0),
@@ -837,6 +863,7 @@ def rattle_features(
         impact_rate_Hz=f_imp,
         impact_rate_locking=r_imp,
         impact_rate_order=f_imp / (rpm_med / 60.0) if rpm_med > 0 else 0.0,
+        resonances=float(rings),
     )
 
 

@@ -182,22 +182,6 @@ def test_onset_edge_starts_after_the_previous_impact():
     assert alone > 30.0  # its edge reaches back to the impact's jump (within 6 dB of the swell's peak)
 
 
-@pytest.mark.parametrize("rises,ok", [
-    ((25.0, 19.0, 4.0), True),    # low-passed rattle over an engine: two adjacent sub-bands rise (the default path)
-    ((30.0, 30.0, 30.0), True),   # broadband
-    ((4.0, 15.0, 12.0), True),    # the upper two
-    ((30.0, 3.0, 2.0), False),    # one sub-band only (combustion noise in the low kHz)
-    ((2.0, 3.0, 30.0), False),    # knock: its cavity resonance only
-    ((20.0, 3.0, 20.0), False),   # not adjacent
-    ((30.0, 10.0, 2.0), False),   # two rise, but unevenly (spread 20 dB)
-    ((25.0, 20.0, 7.4), True),    # the same at 16 kHz: the top one rises a little, the lower two are the pair
-])
-def test_an_impact_rings_at_least_two_adjacent_sub_bands(rises, ok):
-    from rattlediag.analysis.rattle import _broadband
-
-    assert bool(_broadband(np.array([rises]))[0]) is ok
-
-
 def test_chunked_locking_of_one_chunk_is_the_whole_records_rayleigh_test():
     from rattlediag.analysis.rattle import _rayleigh_p, chunked_locking
 
@@ -251,11 +235,11 @@ def test_rattle_over_a_minute_is_locked_with_a_speed_known_to_0p3_percent():
     assert r.verdict.detected is True
 
 
-def test_combustion_bursts_in_the_low_khz_are_not_impacts_but_stage_path_impacts_are():
-    # bursts of 300-2500 Hz noise growing over 1.5 ms (combustion noise) ring the two lower sub-bands like a
-    # rattle low-passed by the shaft stage; only the impacts' abrupt onset lets the latter through
-    from rattlediag.analysis.pipeline import analyze_array
+def test_combustion_bursts_in_the_low_khz_are_not_impacts():
+    # bursts of 300-2500 Hz noise growing over 1.5 ms (combustion noise) ring the lower sub-bands only: not impacts
     from scipy.signal import butter, sosfilt
+
+    from rattlediag.analysis.pipeline import SpeedSource, analyze_array
 
     fs, f_fire, dur = 16000.0, 26.7, 8.0
     rng = np.random.default_rng(4)
@@ -265,17 +249,8 @@ def test_combustion_bursts_in_the_low_khz_are_not_impacts_but_stage_path_impacts
     bursts = g * sosfilt(butter(2, [300.0, 2500.0], btype="band", fs=fs, output="sos"), rng.normal(size=t.size))
     orders = 0.2 * np.sin(2 * np.pi * f_fire * t) + 0.1 * np.sin(4 * np.pi * f_fire * t)
     floor = 0.003 * rng.normal(size=t.size)
-    from rattlediag.analysis.pipeline import SpeedSource
-
     quiet = analyze_array(orders + 0.05 * bursts + floor, fs, speed=SpeedSource(rpm=f_fire * 30.0))
     assert quiet.features.impacts_per_firing < 0.1
-    rattle = _impulses_through_default_path(times + 0.011, fs, dur)
-    band = butter(4, [1000.0, 7900.0], btype="band", fs=fs, output="sos")
-    bp = lambda x: np.mean(sosfilt(band, x) ** 2)  # noqa: E731
-    rattle *= np.sqrt(bp(0.05 * bursts + floor) / bp(rattle) * 10 ** 0.6)  # +6 dB over the bursts in 1-8 kHz
-    both = analyze_array(orders + 0.05 * bursts + floor + rattle, fs, speed=SpeedSource(rpm=f_fire * 30.0))
-    assert both.features.impacts_per_firing > 0.8  # 0.88 measured; before the abrupt-onset rule: none
-    assert both.features.min_subband_excess_dB < 6.0  # precondition: the top sub-band does not rise
 
 
 def test_onset_in_blocks_equals_onset_at_once(monkeypatch):

@@ -86,21 +86,3 @@ def test_engine_noise_alone_is_not_rattle(cli, rendered):
     assert doc["rpm"]["median"] == pytest.approx(side["speed_rpm"], rel=0.01)
     assert doc["orders"][0]["order"] == 2.0  # 4-cylinder four-stroke: firing order dominates
 
-
-def test_default_path_impacts_are_found_and_locked(tmp_path):
-    # the shipped chain (450 Hz shaft/bearing stage) with its engine noise: each firing's impact is found by the
-    # detector (its rising edge, two sub-bands: docs/physics.md section 12.4) and locked to the firing
-    from rattlediag.analysis.io import open_signal
-    from rattlediag.analysis.pipeline import analyze_source
-    from rattlediag.cli import main
-
-    out = tmp_path / "default.wav"
-    assert main(["render", "--speed-rpm", "800", "-o", str(out), "--duration", "4", "--sample-rate", "16000"]) == 0
-    side = json.loads(out.with_suffix(".json").read_text())
-    r = analyze_source(open_signal(out))
-    f = r.features
-    fire_hz = 800.0 / 30.0
-    assert side["impacts_per_s"] >= fire_hz  # precondition: the simulation hits in every firing period
-    assert f.firing_occupancy > 0.85 and f.impacts_per_s <= side["impacts_per_s"]
-    assert f.phase_locking_max > 0.9 and f.phase_locking_p < 1e-6
-    assert r.track is not None and abs(float(np.median(r.track.rpm)) - 800.0) < 8.0

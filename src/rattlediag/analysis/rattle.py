@@ -101,8 +101,8 @@ class RattleFeatures:
         stands out in every sub-band; combustion noise stands out only in the low kHz, knock
         only around its cavity resonance.
     second_subband_excess_dB : float
-        The same excess in the second strongest of the three sub-bands [dB]: an impact rings at least two
-        (through a shaft/bearing stage the top one may not rise, see :data:`IMPACT_MIN_RISING_SUBBANDS`).
+        The same excess in the second strongest of the three sub-bands [dB] (beside the weakest: how evenly
+        the impacts ring the band; an injector tick through one resonance rings one sub-band far more).
     firing_occupancy : float
         Fraction of firing periods that hold at least one impact (rattle at idle repeats
         every firing; knock is sporadic).
@@ -233,12 +233,11 @@ class RattleFeatures:
 
 IMPACT_FLOOR_PERCENTILE = 10.0
 """Percentile of the band envelope taken as the background between impacts."""
-IMPACT_MIN_RISE_DB = 9.0
-"""An impact peak stands at least this far above the background [dB] (9, not 12: rattle added to real idle
-recordings at 0 dB band SNR stands only 10-15 dB over their envelope, and at 12 / 9 dB the detector found a median
-15 % of such impacts, benchmarks/eval_verdict_real.py; what else passes is judged by the onset, the sub-band and the
-verdict's tests)."""
-IMPACT_MIN_PROMINENCE_DB = 6.0
+IMPACT_MIN_RISE_DB = 12.0
+"""An impact peak stands at least this far above the background [dB] (9 with a prominence of 6 dB was tried:
+no more of the rattle added to real idle recordings was found, benchmarks/eval_verdict_real.py, and a housing's
+ring-down beats passed as second impacts, a single-sided rattle read as double-sided)."""
+IMPACT_MIN_PROMINENCE_DB = 9.0
 """... and rises at least this far above the envelope minima on either side [dB] (one ring-down, one impact)."""
 
 
@@ -307,23 +306,16 @@ IMPACT_MIN_SUBBAND_DB = 6.0
 IMPACT_MAX_SPREAD_DB = 12.0
 """... and the sub-band rises differ by at most this much [dB] (combustion noise rises in the
 low kHz only, knock around its cavity resonance only)."""
-IMPACT_MIN_RISING_SUBBANDS = 2
-"""... or, for an impact of :data:`IMPACT_MIN_ONSET_ABRUPT_DB` onset, at least this many adjacent sub-bands
-rise so (the spread taken over them).  A rattle reaching the housing through a shaft/bearing stage
-(docs/physics.md#stage, default 450 Hz) is low-passed at -40 dB/decade above it: the top sub-band
-(4-8 kHz) holds 20-40 dB less of it than the bottom one and, over an engine's noise, does not rise
-(the default render at 800 rpm with its engine noise: rises of 25 / 19 / 4 dB, none of its 267
-impacts passes the three-band test)."""
 IMPACT_MIN_ONSET_ABRUPT_DB = 18.0
-"""Onset rise [dB] (:func:`_onset_rise_db`) that lets an impact ring only :data:`IMPACT_MIN_RISING_SUBBANDS`
-adjacent sub-bands.  Combustion noise also rises in the low kHz only; what tells it from a low-passed
-impact is the build-up: a burst growing with the pressure rise over 1-2 ms rises 9-13 dB in
-IMPACT_ONSET_S (10th-90th percentile of synthetic bursts passing the onset test: 9.4-13.4 dB; the
-few candidates of the real idle recordings here: 9-10.4 dB), an impact of ~0.1 ms contact seen
-through the 400 Hz envelope filter 17-22 dB (10th-90th percentile of the default render's stage-path
-impacts over its engine noise).  Of 300-2500 Hz noise bursts of 1.5 ms standard deviation
-(tests/test_analysis_rattle.py) 22 % pass at 15 dB, 4 % at 18 dB; of the default render's impacts
-at 800 rpm 99 % at 15 dB, 86 % at 18 dB."""
+"""Onset rise on the event's rising edge [dB] (:func:`_onset_rise_db` with the edge window) that makes an
+event abrupt although the rise into its peak is small: through a shaft/bearing stage (docs/physics.md#stage)
+an impact's envelope jumps and then holds a 2-4 ms plateau whose maximum is the detected peak.  A burst
+growing over 1-2 ms rises 9-13 dB on its edge (10th-90th percentile of synthetic noise bursts); of
+300-2500 Hz bursts of 1.5 ms standard deviation 22 % pass at 15 dB, 4 % at 18 dB; the default render's
+stage-path impacts rise 17-22 dB over its engine noise, 40-50 dB alone.  Letting such abrupt events ring
+only two adjacent sub-bands (the stage's low-pass leaves the 4-8 kHz one silent over engine noise) was
+tried and dropped: the project's synthetic combustion bursts (0.5 ms rise, 300-2500 Hz) passed as
+impacts, and a diesel's combustion noise can be as abrupt."""
 
 
 IMPACT_ONSET_S = 2e-3
@@ -414,33 +406,17 @@ def _event_excess(events: np.ndarray, inp: "RattleInputs"):
     return ex.max(axis=1) - ex.min(axis=1), ex
 
 
-def _broadband(excess: np.ndarray) -> np.ndarray:
-    """Whether each event's sub-band rises (rows of ``excess`` [dB], sub-bands low to high) ring enough bands
-    for an abrupt impact (:data:`IMPACT_MIN_ONSET_ABRUPT_DB`): some :data:`IMPACT_MIN_RISING_SUBBANDS` adjacent
-    sub-bands each rise by :data:`IMPACT_MIN_SUBBAND_DB` or more, within :data:`IMPACT_MAX_SPREAD_DB` of each
-    other (whatever the others do: the top one over engine noise may rise a little or not at all).
-    """
-    k = int(IMPACT_MIN_RISING_SUBBANDS)
-    ok = np.zeros(excess.shape[0], dtype=bool)
-    for i in range(excess.shape[1] - k + 1):
-        run = excess[:, i:i + k]
-        ok |= (run.min(axis=1) >= IMPACT_MIN_SUBBAND_DB) & (run.max(axis=1) - run.min(axis=1) <= IMPACT_MAX_SPREAD_DB)
-    return ok
-
-
 def impacts(inp: "RattleInputs", f_fire: float) -> np.ndarray:
     """Impacts of the impact-band envelope: candidate peaks (:func:`detect_impacts`) that ring the
-    band and start abruptly.
+    whole band and start abruptly.
 
     An impact starts abruptly (contact ~0.1 ms) and rings the whole band (every sub-band rises, none
-    far more than the others): its envelope rises by IMPACT_MIN_ONSET_DB within IMPACT_ONSET_S into
-    its peak.  Through a shaft/bearing stage (docs/physics.md#stage) the peak can come 2-4 ms after
-    the jump, on a plateau, and the top sub-band may not rise at all: an event whose rising edge
-    jumps by :data:`IMPACT_MIN_ONSET_ABRUPT_DB` (:func:`_onset_rise_db` with the edge window) counts
-    too, and may ring only two adjacent sub-bands (:func:`_broadband`).  The edge measure is not used
-    at the lower threshold: in the envelope of a noise burst (combustion) the first maximum of the edge
-    is a random fluctuation, and at 9 dB it passed 60-75 % of synthetic bursts (into the peak: 25 %;
-    at 18 dB a few %), which doubled the "impacts" found in rendered engine noise.
+    far more than the others).  Abrupt: its envelope rises by IMPACT_MIN_ONSET_DB within IMPACT_ONSET_S
+    into its peak, or its rising edge jumps by :data:`IMPACT_MIN_ONSET_ABRUPT_DB` (a peak on a plateau
+    after the jump, :func:`_onset_rise_db`).  The edge measure is not used at the lower threshold: in
+    the envelope of a noise burst (combustion) the first maximum of the edge is a random fluctuation,
+    and at 9 dB it passed 60-75 % of synthetic bursts (into the peak: 25 %), which doubled the
+    "impacts" found in rendered engine noise.
 
     Parameters
     ----------
@@ -464,8 +440,7 @@ def impacts(inp: "RattleInputs", f_fire: float) -> np.ndarray:
     abrupt = edge >= IMPACT_MIN_ONSET_ABRUPT_DB
     keep = abrupt | (_onset_rise_db(env, inp.fs_env, events) >= IMPACT_MIN_ONSET_DB)
     if excess_ev is not None:
-        every = (excess_ev.min(axis=1) >= IMPACT_MIN_SUBBAND_DB) & (spread <= IMPACT_MAX_SPREAD_DB)
-        keep &= every | (_broadband(excess_ev) & abrupt)
+        keep &= (excess_ev.min(axis=1) >= IMPACT_MIN_SUBBAND_DB) & (spread <= IMPACT_MAX_SPREAD_DB)
     return events[keep]
 
 

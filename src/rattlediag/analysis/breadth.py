@@ -52,7 +52,7 @@ def power_spectra_at(blocks, fs: float, starts: list, n_win: int) -> list:
     fs : float
         Sample rate [Hz].
     starts : list of ndarray of int
-        For each set of windows, their first samples (sorted, inside the signal).
+        For each set of windows, their first samples (sample index; sorted, inside the signal).
     n_win : int
         Window length [samples].
 
@@ -90,7 +90,17 @@ def power_spectra_at(blocks, fs: float, starts: list, n_win: int) -> list:
 
 def window_starts(t_s: np.ndarray, fs: float, n_total: int) -> np.ndarray:
     """First samples of the windows at the given envelope-peak times (``PRE_S`` before, at most
-    :data:`MAX_WINDOWS`, inside the record)."""
+    :data:`MAX_WINDOWS`, inside the record).
+
+    Parameters
+    ----------
+    t_s : ndarray
+        Envelope-peak times [s].
+    fs : float
+        Sample rate [Hz].
+    n_total : int
+        Samples in the record (count).
+    """
     n_win = int(round(WINDOW_S * fs))
     st = np.round((np.asarray(t_s, dtype=float) - PRE_S) * fs).astype(np.int64)
     st = st[(st >= 0) & (st + n_win <= n_total)]

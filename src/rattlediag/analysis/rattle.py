@@ -308,7 +308,7 @@ IMPACT_MAX_SPREAD_DB = 12.0
 low kHz only, knock around its cavity resonance only)."""
 IMPACT_MIN_ONSET_ABRUPT_DB = 18.0
 """Onset rise on the event's rising edge [dB] (:func:`_onset_rise_db` with the edge window) that makes an
-event abrupt although the rise into its peak is small: through a shaft/bearing stage (docs/physics.md#stage)
+event abrupt although the rise into its peak is small: through a shaft/bearing stage (docs/physics.md#transmission-stage)
 an impact's envelope jumps and then holds a 2-4 ms plateau whose maximum is the detected peak.  A burst
 growing over 1-2 ms rises 9-13 dB on its edge (10th-90th percentile of synthetic noise bursts); of
 300-2500 Hz bursts of 1.5 ms standard deviation 22 % pass at 15 dB, 4 % at 18 dB; the default render's
@@ -351,7 +351,7 @@ def _onset_rise_db(env: np.ndarray, fs_env: float, events: np.ndarray, window: i
     peak is where the impact arrived: an impact's envelope jumps there within its contact time
     (~0.1 ms), but its largest peak can come later, on a plateau held 2-4 ms by the beating of
     several housing modes or by a shaft/bearing stage ringing at a few hundred Hz
-    (docs/physics.md#stage); the rise into that later maximum is the plateau's few dB.  A smooth
+    (docs/physics.md#transmission-stage); the rise into that later maximum is the plateau's few dB.  A smooth
     combustion-noise burst has one maximum on its edge, its peak, and is judged there as before
     (``window = 0``: the rise from IMPACT_ONSET_S before the event to the event).  ``previous``: the
     event before each (default: the one before it in ``events``).
@@ -1427,7 +1427,7 @@ def rule_probability(reason: str, prob: float, rates: dict | None = None) -> flo
     prob : float
         The capped probability.
     rates : dict, optional
-        Reason -> rate; default the shipped ``RULE_RATES``.
+        Reason -> rate [-]; default the shipped ``RULE_RATES``.
     """
     rates = _rule_rates() if rates is None else rates
     if rates and reason in CALIBRATED_RULES and reason in rates:
@@ -1470,6 +1470,9 @@ def classify(feat: RattleFeatures, *, model: dict | None = None, speed_reliable:
     estimated_rpm : float, optional
         Median of the speed when it was estimated from the signal itself (None when given or
         measured); see :data:`TICK_TRAIN_MIN_RPM`.
+    rule_rates : dict, optional
+        Rule reason -> probability [-] for the calibrated rules (:func:`rule_probability`); default the
+        shipped ``RULE_RATES``.
 
     Notes
     -----
@@ -1588,6 +1591,9 @@ def classify_speed_free(feat: RattleFeatures, evidence: SpeedFreeEvidence, *,
     model : dict, optional
         Logistic model of the speed-free features (default: the shipped speed-free model; when none is
         shipped, the speed model's probability capped at ``UNRELIABLE_SPEED_PROB_CAP``: never detected).
+    rule_rates : dict, optional
+        Rule reason -> probability [-] for the calibrated rules (:func:`rule_probability`); default the
+        shipped ``RULE_RATES``.
 
     Notes
     -----

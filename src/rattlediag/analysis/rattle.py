@@ -456,9 +456,14 @@ PHASE_CHUNK_S = 4.0
 """Crank-angle phases are compared within chunks of at least this length [s] (see :func:`chunked_locking`)."""
 
 
+def phase_chunk_count(duration_s: float, chunk_s: float = PHASE_CHUNK_S) -> int:
+    """Equal chunks of a record for the phase features: ``floor(duration / chunk_s)``, at least one."""
+    return max(1, int(duration_s // chunk_s))
+
+
 def phase_chunks(t_s: np.ndarray, duration_s: float, chunk_s: float = PHASE_CHUNK_S) -> np.ndarray:
-    """Chunk index of each time: ``floor(duration / chunk_s)`` equal chunks (one below twice ``chunk_s``)."""
-    n_c = max(1, int(duration_s // chunk_s))
+    """Chunk index of each time among the :func:`phase_chunk_count` equal chunks of the record."""
+    n_c = phase_chunk_count(duration_s, chunk_s)
     return np.minimum((np.asarray(t_s, dtype=float) / max(duration_s, 1e-12) * n_c).astype(int), n_c - 1)
 
 
@@ -758,7 +763,7 @@ def rattle_features(
     m = float(np.mean(env, dtype=float)) if env.size else 0.0
     # the firing-order modulation and the impacts' phases are judged per chunk (chunked_locking: a
     # tacholess crank angle drifts over a long record)
-    n_chunks = max(1, int(dur // PHASE_CHUNK_S))
+    n_chunks = phase_chunk_count(dur)
     bounds = np.linspace(0, env.size, n_chunks + 1).astype(int)
     acc2 = 0.0
     ck = 1 << 18
@@ -1453,6 +1458,19 @@ def no_rattle_verdict(*, speed_reliable: bool = True, reason: str = "silence") -
                          locked=None, reason=reason)
 
 
+def _verdict(feat: RattleFeatures, prob: float, reason: str, det: bool, conf_cap: float, locked, p_model: float,
+             notes: list) -> RattleVerdict:
+    """The verdict of :func:`classify` and :func:`classify_speed_free` from their decision: severity and regime
+    only when detected, the confidence that of the stated outcome (capped at ``conf_cap`` with 3 impacts or more)."""
+    sev = severity_from_prominence(feat.peak_prominence_dB, feat.band_to_low_dB) if det else 0
+    regime = (feat.sides if feat.sides in ("single_sided", "double_sided") else "irregular") if det else "no_impact"
+    conf = float(prob if det else 1 - prob)
+    if feat.n_impacts >= 3:
+        conf = min(conf, conf_cap)
+    return RattleVerdict(detected=det, confidence=conf, probability=float(prob), severity=sev, regime=regime,
+                         locked=locked, reason=reason, model_probability=float(p_model), notes=tuple(notes))
+
+
 def classify(feat: RattleFeatures, *, model: dict | None = None, speed_reliable: bool = True,
              estimated_rpm: float | None = None, rule_rates: dict | None = None) -> RattleVerdict:
     """Rattle or not, with confidence, severity, sidedness, the firing lock and the reason.
@@ -1557,14 +1575,7 @@ def classify(feat: RattleFeatures, *, model: dict | None = None, speed_reliable:
             f"(a bearing defect frequency, a tick), not judged neutral gear rattle (an idle phenomenon); give the "
             f"speed (rpm) to judge the lock")
     prob = rule_probability(reason, prob, rule_rates)
-    det = reason == "model" and prob >= 0.5
-    sev = severity_from_prominence(feat.peak_prominence_dB, feat.band_to_low_dB) if det else 0
-    regime = (feat.sides if feat.sides in ("single_sided", "double_sided") else "irregular") if det else "no_impact"
-    conf = float(prob if det else 1 - prob)
-    if feat.n_impacts >= 3:
-        conf = min(conf, conf_cap)
-    return RattleVerdict(detected=det, confidence=conf, probability=float(prob), severity=sev, regime=regime,
-                         locked=locked, reason=reason, model_probability=float(p_model), notes=tuple(notes))
+    return _verdict(feat, prob, reason, reason == "model" and prob >= 0.5, conf_cap, locked, p_model, notes)
 
 
 SPEED_FREE_NOTE = "speed unreliable: verdict from speed-free evidence"
@@ -1653,11 +1664,5 @@ def classify_speed_free(feat: RattleFeatures, evidence: SpeedFreeEvidence, *,
                      f"half: double-sided, or twice: once per revolution), in {100 * feat.firing_occupancy:.0f} % of its periods, phase resultant "
                      f"{feat.phase_locking_max:.2f}")
     prob = rule_probability(reason, prob, rule_rates)
-    det = reason == "speed_free" and prob >= 0.5 and m is not None
-    sev = severity_from_prominence(feat.peak_prominence_dB, feat.band_to_low_dB) if det else 0
-    regime = (feat.sides if feat.sides in ("single_sided", "double_sided") else "irregular") if det else "no_impact"
-    conf = float(prob if det else 1 - prob)
-    if feat.n_impacts >= 3:
-        conf = min(conf, conf_cap)
-    return RattleVerdict(detected=det, confidence=conf, probability=float(prob), severity=sev, regime=regime,
-                         locked=None, reason=reason, model_probability=float(p_model), notes=tuple(notes))
+    return _verdict(feat, prob, reason, reason == "speed_free" and prob >= 0.5 and m is not None, conf_cap, None,
+                    p_model, notes)

@@ -95,6 +95,21 @@ def rng():
     return np.random.default_rng(12345)
 
 
+@pytest.fixture(scope="session")
+def load_script():
+    """``load_script("benchmarks/calibrate_rpm.py")``: a script of the repository (benchmarks/, samples/) as a module."""
+    import importlib.util
+
+    def load(rel: str):
+        f = REPO / rel
+        spec = importlib.util.spec_from_file_location(f.stem, f)
+        mod = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(mod)
+        return mod
+
+    return load
+
+
 @pytest.fixture
 def real_data():
     """Folder of real recordings in ../shared/data/real; skips when absent."""

@@ -57,15 +57,12 @@ def test_calibrate_the_shipped_sample_stand_data(cli, tmp_path):
     assert r.exit_code == 0 and "residuals: RMS" in r.stdout and "against the path model" in r.stdout
 
 
-def test_the_shipped_stand_data_are_what_the_generator_makes(tmp_path):
+def test_the_shipped_stand_data_are_what_the_generator_makes(tmp_path, load_script):
     # samples/stand_measurements.csv must not go stale: regenerated (seeded) it is the same file; and the
     # generator's stage and boss are its own closed forms, 1-DOF shaft stage and infinite-plate boss
     import csv
-    import importlib.util
 
-    spec = importlib.util.spec_from_file_location("make_stand", SAMPLES / "make_stand_measurements.py")
-    gen = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(gen)
+    gen = load_script("samples/make_stand_measurements.py")
     out = tmp_path / "stand.csv"
     assert gen.main([str(out)]) == 0
     new = list(csv.DictReader(out.open()))

@@ -8,15 +8,11 @@ speed estimators on signals of known speed, the 16-bit file holding the mix, and
 
 from __future__ import annotations
 
-import importlib.util
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy.signal import periodogram
-
-REPO = Path(__file__).resolve().parents[1]
 
 
 def slow(f):
@@ -26,11 +22,8 @@ def slow(f):
 
 
 @pytest.fixture(scope="module")
-def ev():
-    spec = importlib.util.spec_from_file_location("eval_verdict_real", REPO / "benchmarks" / "eval_verdict_real.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+def ev(load_script):
+    return load_script("benchmarks/eval_verdict_real.py")
 
 
 @pytest.fixture(scope="module")

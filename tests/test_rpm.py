@@ -6,8 +6,6 @@ truth); every assertion is against that truth or a stated physical expectation.
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,15 +14,11 @@ from rattlediag.analysis._blocks import Decimator, decimation_factor
 from rattlediag.analysis.rpm import estimate_rpm
 from rattlediag.errors import ParameterError
 
-REPO = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
-def gen():
-    spec = importlib.util.spec_from_file_location("calibrate_rpm", REPO / "benchmarks" / "calibrate_rpm.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+def gen(load_script):
+    return load_script("benchmarks/calibrate_rpm.py")
 
 
 def _est(x, fs, **kw):

@@ -66,15 +66,8 @@ def test_rigs_without_an_engine_are_not_reliable(real_data, path, channel, fs):
 
 
 @pytest.fixture(scope="module")
-def calib():
-    import importlib.util
-    from pathlib import Path
-
-    f = Path(__file__).resolve().parents[1] / "benchmarks" / "calibrate_rpm.py"
-    spec = importlib.util.spec_from_file_location("calibrate_rpm", f)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+def calib(load_script):
+    return load_script("benchmarks/calibrate_rpm.py")
 
 
 @pytest.mark.parametrize("name", ["audio_train_127_rec.wav", "audio_test_42_rec.wav", "audio_test_49_rec.wav",

@@ -570,12 +570,16 @@ def _band_spectra(src: SignalSource, plan: _Plan, n: int, block_frames: int):
     from .breadth import WINDOW_S, power_spectra_at, window_starts
 
     n_win = int(round(WINDOW_S * plan.fs))
+    last: dict = {}  # the speed-free features ask again for the same windows when their impacts are the same
 
     def spectra(t_imp, t_bg):
         starts = [window_starts(t_imp, plan.fs, n), window_starts(t_bg, plan.fs, n)]
+        if last and all(np.array_equal(a, b) for a, b in zip(starts, last["starts"])):
+            return last["out"]
         blocks = (b[0] * plan.pa_per_unit for b in src.blocks([plan.ch], block_frames=block_frames))
         p_imp, p_bg = power_spectra_at(blocks, plan.fs, starts, n_win)
-        return np.fft.rfftfreq(n_win, 1.0 / plan.fs), p_imp, p_bg
+        last.update(starts=starts, out=(np.fft.rfftfreq(n_win, 1.0 / plan.fs), p_imp, p_bg))
+        return last["out"]
 
     return spectra
 

@@ -60,3 +60,21 @@ def test_no_impacts_no_resonances():
     p = np.ones(f.size)
     assert resonance_count(f, p, p, (1000.0, 7900.0)) == 0
     assert resonance_count(f, np.full(f.size, np.nan), p, (1000.0, 7900.0)) == 0
+
+
+def test_background_windows_do_not_catch_the_next_impact():
+    # rattle alone: the envelope is lowest just before each impact (the previous ring-down has decayed); a
+    # background window starting there would hold the next impact and hide its resonances. The analysis
+    # takes its background from windows that stay quiet throughout: the three modes are counted (0 before).
+    from rattlediag.analysis.pipeline import SpeedSource, analyze_array
+
+    rng = np.random.default_rng(2)
+    fs, dur, f_fire = 16000.0, 4.0, 26.7
+    n = int(fs * dur)
+    t0s = np.arange(0.1, dur - 0.1, 1 / f_fire)
+    t0s = t0s + rng.normal(0, 2e-4, t0s.size)
+    modes = [(1300.0, 0.02), (2500.0, 0.015), (4200.0, 0.01)]
+    x = _modes(fs, n, modes, t0s, rng) * rng.lognormal(0, 0.2) + 1e-4 * rng.normal(size=n)
+    r = analyze_array(x, fs, speed=SpeedSource(rpm=f_fire * 30.0))
+    assert r.features.n_impacts > 0.9 * t0s.size  # precondition: the impacts are found
+    assert r.features.resonances == 3

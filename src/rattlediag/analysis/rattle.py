@@ -719,18 +719,24 @@ def impact_periodicity(t_s: np.ndarray, *, f_min: float = 5.0, f_max: float = 40
 
 
 def _resonances(inp: RattleInputs, pk: np.ndarray, floor: float) -> int:
-    """Resonances the impacts at ``pk`` ring (:mod:`rattlediag.analysis.breadth`), against windows where the
-    envelope is at its background (at or below ``floor``, its IMPACT_FLOOR_PERCENTILE percentile)."""
-    from .breadth import resonance_count
+    """Resonances the impacts at ``pk`` ring (:mod:`rattlediag.analysis.breadth`), against background windows:
+    the windows whose whole envelope stays within 6 dB of ``floor`` (its IMPACT_FLOOR_PERCENTILE percentile),
+    else the quietest 5 % of them.  A window merely *starting* where the envelope is low would catch the next
+    impact: in rattle the envelope is lowest just before each impact, at the end of the previous ring-down."""
+    from .breadth import PRE_S, WINDOW_S, resonance_count
 
     if inp.spectra is None or pk.size < 3 or not floor > 0:
         return 0
-    env = inp.env
-    stride = max(1, env.size // 200_000)
-    low = np.flatnonzero(np.asarray(env[::stride]) <= floor) * stride
-    if low.size < 3:
+    stride = max(1, inp.env.size // 200_000)
+    e = np.asarray(inp.env[::stride], dtype=float)
+    w = max(1, int(round(WINDOW_S * inp.fs_env / stride)))
+    if e.size < w + 3:
         return 0
-    f, p_imp, p_bg = inp.spectra(pk / inp.fs_env, low / inp.fs_env)
+    loudest = np.lib.stride_tricks.sliding_window_view(e, w).max(axis=1)  # over each window, by its first sample
+    quiet = np.flatnonzero(loudest <= 2.0 * floor)
+    if quiet.size < 3:
+        quiet = np.flatnonzero(loudest <= np.percentile(loudest, 5.0))
+    f, p_imp, p_bg = inp.spectra(pk / inp.fs_env, quiet * stride / inp.fs_env + PRE_S)
     return resonance_count(f, p_imp, p_bg, inp.band_hz)
 
 

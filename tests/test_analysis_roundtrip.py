@@ -86,3 +86,24 @@ def test_engine_noise_alone_is_not_rattle(cli, rendered):
     assert doc["rpm"]["median"] == pytest.approx(side["speed_rpm"], rel=0.01)
     assert doc["orders"][0]["order"] == 2.0  # 4-cylinder four-stroke: firing order dominates
 
+
+
+@pytest.mark.parametrize("model, rpm", [("impact", 777.0), ("driveline", 745.0)])
+def test_rattle_alone_reads_its_speed_and_is_locked(cli, tmp_path, model, rpm):
+    """Rattle rendered without engine noise: only the impact train carries the speed.  Its line spectrum is the
+    firing comb plus the sidebands of the rattle's own slow modulation, which fall within a line width of the half
+    and odd orders; the tacholess speed must come from the order lines themselves (docs/physics.md#tacholess-speed).
+    A speed 0.5 % off drifts the crank-angle phase by half a firing period per 4 s phase chunk and the impacts
+    read as not locked (main before the fix: impact 777 rpm -0.82 %, Rayleigh p = 0.55; driveline 745 rpm +0.24 %)."""
+    wav = tmp_path / f"{model}.wav"
+    r = cli("render", "-o", wav, "--model", model, "--speed-rpm", f"{rpm:g}", "--duration", "5", "--sample-rate",
+            "16000", "--no-engine-noise")
+    assert r.exit_code == 0, r.stderr
+    side = json.loads(wav.with_suffix(".json").read_text())
+    assert side["engine_noise"] is None and side["impacts"] > 0 and side["speed_rpm"] == rpm
+    r = cli("analyze", wav, "--json")
+    assert r.exit_code == 0, r.stderr
+    doc = r.json()
+    assert doc["rpm"]["source"] == "estimated" and doc["rpm"]["reliable"] is True
+    assert doc["rpm"]["median"] == pytest.approx(side["speed_rpm"], rel=0.002)
+    assert doc["impulsiveness"]["phase_locking_p"] < 1e-6  # impacts locked to the firing along the estimated angle

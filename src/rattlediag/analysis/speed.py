@@ -72,8 +72,12 @@ speed ``h`` of a log-spaced grid (0.3 % steps) inside the search range:
    ramp (the same for every hypothesis, so sub-harmonic paths are corrected too) and
    scored and decoded again: the lines of a run-up stop smearing.  Then each frame is
    refined on a fine ratio grid (+-5 %, 0.05 % steps) by the order comb on the
-   prominence [dB] of the resampled frame (each order only looks for its own line),
-   parabolic between steps, and a 5-frame median.
+   prominence [dB] of the resampled frame's spectral peaks, each located by parabolic
+   interpolation and spread by a Gaussian of a quarter bin (0.2 % at high frequency), not
+   through the window's main lobe (each order only looks for its own line), parabolic between
+   steps, and a 5-frame median.  Through the main lobe (+-2 Hz at 1 s) the rattle-alone
+   render's modulation sidebands, 0.3-1.5 Hz from the half and odd orders, pulled the speed
+   by 0.4-0.8 %.
 
 6. **Calibrated confidence**.  For each frame, the fused score at the chosen speed is
    compared with the best score of any hypothesis more than 5 % away (rpm/2, 2 rpm,
@@ -173,6 +177,10 @@ PEAKS_ONLY = False
 PENALTY_PER_PERCENT = 0.01
 PRESENCE_DB = 12.0
 FLOOR_HALF_WIDTH_HZ = 30.0
+REFINE_SIGMA = (0.25, 0.002)
+"""Width of a spectral peak in the refinement (:func:`_peak_kernel`): ``hypot(0.25 / window, 0.002 f)`` [Hz],
+a quarter of the window's bin (where a peak 10 dB over the floor is located) and 0.2 % of the frequency (the
+spread of a line whose speed wanders within the frame)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -547,8 +555,12 @@ def refine_track(xs, fs_s, starts, win, rpm0, orders, weights, f_hi, *, f_lo=4.0
     bearing, mesh and electrical lines that no engine order explains.
 
     For each frame the speed ratio ``r`` in ``1 +- span`` (steps of ``step``) maximising the
-    weighted sum of the line prominence (0..30 dB over the local floor, linear interpolation
-    on a 2x zero-padded spectrum) at every predicted order is taken, parabolic between steps.
+    weighted sum of the line prominence at every predicted order is taken, parabolic between steps.
+    The orders taking part are those with a line (> 10 dB over the local floor on the 2x
+    zero-padded spectrum) within 1 % of the start value; each reads the spectral peaks, located
+    by parabolic interpolation and spread by a Gaussian of :data:`REFINE_SIGMA` (a Welsch-type
+    robust fit of the peak frequencies), not the main lobe of the window: a line within a lobe
+    width of an order but off it then does not pull the speed (docs/physics.md#tacholess-speed).
     Each frame is first resampled at uniform crank angle of the local speed ramp of the
     coarse track (no smearing of the high orders in a run-up).
     """
@@ -587,6 +599,10 @@ def refine_track(xs, fs_s, starts, win, rpm0, orders, weights, f_hi, *, f_lo=4.0
         # only the orders that show a line (> 10 dB over the floor) near the start value
         near = np.abs(r - 1.0) <= 0.01
         line = v[:, :, near].max(axis=2, keepdims=True) > 10.0
+        # the score reads each line where its peak is, not through the window's main lobe (+-2/T wide): a line
+        # within a lobe of a predicted order but off it (rattle alone: the sidebands of the impact train's slow
+        # modulation, 0.3-1.5 Hz from the half and odd orders) does not pull the speed
+        v = np.where(ok & own, _peak_kernel(pdb, z, df, f, n_win / fs_s), 0.0)
         sc = np.sum(np.where(line, v, 0.0) * weights[None, :, None], axis=1)  # (frames, n_r)
         k = np.argmax(sc, axis=1)
         kk = np.clip(k, 1, r.size - 2)
@@ -598,6 +614,41 @@ def refine_track(xs, fs_s, starts, win, rpm0, orders, weights, f_hi, *, f_lo=4.0
         out[jj] = out[jj] * (r[kk] + d * step)
         if explained is not None:
             explained[jj] = _explained_share(pdb, z, df, out[jj] / 60.0, ostep, n_fft / n_win, f_lo, f_hi)
+    return out
+
+
+def _peak_kernel(pdb: np.ndarray, z: np.ndarray, df: float, f: np.ndarray, win_s: float) -> np.ndarray:
+    """Line prominence [dB] seen at the frequencies ``f`` (frames, ...) through the spectral peaks.
+
+    Each local maximum of ``pdb`` is located by parabolic interpolation (its frequency and its
+    prominence ``z``) and spread by a Gaussian of ``sigma = hypot(a / win_s, b * f)``
+    (:data:`REFINE_SIGMA` = (a, b)); a position reads the nearest peak below and above it.
+    """
+    a_s, b_s = REFINE_SIGMA
+    n_fr, nb = pdb.shape
+    c = pdb[:, 1:-1]
+    pk = (c > pdb[:, :-2]) & (c >= pdb[:, 2:]) & (z[:, 1:-1] > 0.0)
+    fi, bi = np.nonzero(pk)
+    bi = bi + 1
+    y0, y1, y2 = pdb[fi, bi - 1], pdb[fi, bi], pdb[fi, bi + 1]
+    den = y0 - 2 * y1 + y2
+    dl = np.clip(np.where(den < 0, 0.5 * (y0 - y2) / np.where(den < 0, den, -1.0), 0.0), -0.5, 0.5)
+    fp = (bi + dl) * df
+    zp = z[fi, bi] + np.maximum(-0.25 * (y0 - y2) * dl, 0.0)
+    span = (nb + 2) * df
+    key = fi * span + fp  # sorted: np.nonzero is row-major
+    fq = np.clip(f, 0.0, (nb - 1) * df)
+    q = np.arange(n_fr).reshape((n_fr,) + (1,) * (f.ndim - 1)) * span + fq
+    out = np.zeros(f.shape)
+    if key.size == 0:
+        return out
+    j = np.searchsorted(key, q)
+    for jj in (j - 1, j):
+        ok = (jj >= 0) & (jj < key.size)
+        jc = np.clip(jj, 0, key.size - 1)
+        same = ok & (fi[jc] == np.arange(n_fr).reshape(q.shape[:1] + (1,) * (f.ndim - 1)))
+        sig = np.hypot(a_s / win_s, b_s * fp[jc])
+        out += np.where(same, zp[jc] * np.exp(-0.5 * ((fq - fp[jc]) / sig) ** 2), 0.0)
     return out
 
 

@@ -588,22 +588,21 @@ def refine_track(xs, fs_s, starts, win, rpm0, orders, weights, f_hi, *, f_lo=4.0
         z = np.clip(pdb - fl - 3.8, 0.0, 80.0)
         f = out[jj, None, None] / 60.0 * orders[None, :, None] * r[None, None, :]
         ok = (f >= f_lo) & (f <= f_hi)
-        b = np.clip(f / df, 0, nb - 2)
+        # a position only looks for its own line: within 0.4 order steps of it (not its neighbours)
+        own = np.abs(r - 1.0)[None, None, :] < 0.4 * ostep / orders[None, :, None]
+        # only the orders that show a line (> 10 dB over the floor, linear interpolation) within 1 % of the start
+        near = np.abs(r - 1.0) <= 0.01
+        b = np.clip(f[:, :, near] / df, 0, nb - 2)
         i0 = b.astype(np.int64)
         fr = b - i0
         rows = np.arange(jj.size)[:, None, None]
-        v = z[rows, i0] * (1 - fr) + z[rows, i0 + 1] * fr
-        # a position only looks for its own line: within 0.4 order steps of it (not its neighbours)
-        own = np.abs(r - 1.0)[None, None, :] < 0.4 * ostep / orders[None, :, None]
-        v = np.where(ok & own, v, 0.0)
-        # only the orders that show a line (> 10 dB over the floor) near the start value
-        near = np.abs(r - 1.0) <= 0.01
-        line = v[:, :, near].max(axis=2, keepdims=True) > 10.0
+        vn = np.where((ok & own)[:, :, near], z[rows, i0] * (1 - fr) + z[rows, i0 + 1] * fr, 0.0)
+        line = vn.max(axis=2, keepdims=True) > 10.0
         # the score reads each line where its peak is, not through the window's main lobe (+-2/T wide): a line
         # within a lobe of a predicted order but off it (rattle alone: the sidebands of the impact train's slow
         # modulation, 0.3-1.5 Hz from the half and odd orders) does not pull the speed
-        v = np.where(ok & own, _peak_kernel(pdb, z, df, f, n_win / fs_s), 0.0)
-        sc = np.sum(np.where(line, v, 0.0) * weights[None, :, None], axis=1)  # (frames, n_r)
+        v = _peak_kernel(pdb, z, df, f, n_win / fs_s, ok & own & line)
+        sc = np.sum(v * weights[None, :, None].astype(np.float32), axis=1)  # (frames, n_r)
         k = np.argmax(sc, axis=1)
         kk = np.clip(k, 1, r.size - 2)
         rr = np.arange(jj.size)
@@ -617,38 +616,44 @@ def refine_track(xs, fs_s, starts, win, rpm0, orders, weights, f_hi, *, f_lo=4.0
     return out
 
 
-def _peak_kernel(pdb: np.ndarray, z: np.ndarray, df: float, f: np.ndarray, win_s: float) -> np.ndarray:
+def _peak_kernel(pdb: np.ndarray, z: np.ndarray, df: float, f: np.ndarray, win_s: float,
+                 need: np.ndarray) -> np.ndarray:
     """Line prominence [dB] seen at the frequencies ``f`` (frames, ...) through the spectral peaks.
 
     Each local maximum of ``pdb`` is located by parabolic interpolation (its frequency and its
     prominence ``z``) and spread by a Gaussian of ``sigma = hypot(a / win_s, b * f)``
-    (:data:`REFINE_SIGMA` = (a, b)); a position reads the nearest peak below and above it.
+    (:data:`REFINE_SIGMA` = (a, b)); a position reads the peaks at and next above its bin.  Only the
+    positions where ``need`` (same shape as ``f``) is true are evaluated (0 elsewhere).
     """
     a_s, b_s = REFINE_SIGMA
     n_fr, nb = pdb.shape
+    out = np.zeros(f.shape, dtype=np.float32)
     c = pdb[:, 1:-1]
-    pk = (c > pdb[:, :-2]) & (c >= pdb[:, 2:]) & (z[:, 1:-1] > 0.0)
-    fi, bi = np.nonzero(pk)
+    fi, bi = np.nonzero((c > pdb[:, :-2]) & (c >= pdb[:, 2:]) & (z[:, 1:-1] > 0.0))
+    if fi.size == 0:
+        return out
     bi = bi + 1
     y0, y1, y2 = pdb[fi, bi - 1], pdb[fi, bi], pdb[fi, bi + 1]
     den = y0 - 2 * y1 + y2
     dl = np.clip(np.where(den < 0, 0.5 * (y0 - y2) / np.where(den < 0, den, -1.0), 0.0), -0.5, 0.5)
-    fp = (bi + dl) * df
-    zp = z[fi, bi] + np.maximum(-0.25 * (y0 - y2) * dl, 0.0)
-    span = (nb + 2) * df
-    key = fi * span + fp  # sorted: np.nonzero is row-major
-    fq = np.clip(f, 0.0, (nb - 1) * df)
-    q = np.arange(n_fr).reshape((n_fr,) + (1,) * (f.ndim - 1)) * span + fq
-    out = np.zeros(f.shape)
-    if key.size == 0:
-        return out
-    j = np.searchsorted(key, q)
-    for jj in (j - 1, j):
-        ok = (jj >= 0) & (jj < key.size)
-        jc = np.clip(jj, 0, key.size - 1)
-        same = ok & (fi[jc] == np.arange(n_fr).reshape(q.shape[:1] + (1,) * (f.ndim - 1)))
-        sig = np.hypot(a_s / win_s, b_s * fp[jc])
-        out += np.where(same, zp[jc] * np.exp(-0.5 * ((fq - fp[jc]) / sig) ** 2), 0.0)
+    fp = ((bi + dl) * df).astype(np.float32)
+    zp = (z[fi, bi] - 0.25 * (y0 - y2) * dl).astype(np.float32)  # the parabola's top
+    inv = (1.0 / np.hypot(a_s / win_s, b_s * fp)).astype(np.float32)
+    # per frame and bin: the last peak at or below the bin (peaks are row-major, so j + 1 is the next one)
+    last = np.full((n_fr, nb), -1, dtype=np.int64)
+    last[fi, bi] = np.arange(fi.size)
+    last = np.maximum.accumulate(last, axis=1)
+    idx = np.nonzero(need)
+    row = idx[0]
+    fq = f[idx].astype(np.float32)
+    jb = last[row, np.clip((fq / df).astype(np.int64), 0, nb - 1)]
+    val = np.zeros(fq.size, dtype=np.float32)
+    for j in (jb, jb + 1):
+        jc = np.clip(j, 0, fi.size - 1)
+        ok = (j >= 0) & (j < fi.size) & (fi[jc] == row)
+        u = (fq - fp[jc]) * inv[jc]
+        val += np.where(ok, zp[jc] * np.exp(-0.5 * u * u), np.float32(0.0))
+    out[idx] = val
     return out
 
 

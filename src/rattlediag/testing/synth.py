@@ -352,15 +352,16 @@ def negative_case(seed: int, kind: str | None = None, *, fs: float = 16000.0, du
     fo = cyl / 2.0
     comb = base.params["combustion_Pa"]
     level = comb * 10 ** (rng.uniform(-3, 12) / 20) * 4
-    if kind == "injector":  # a tick: a few dB above the combustion noise, not a loud impact
-        level = comb * 10 ** (rng.uniform(-6, 6) / 20) * 4
+    if kind == "injector":  # a tick: from under the combustion noise to well above it (a loud tick is no impact)
+        level = comb * 10 ** (rng.uniform(-6, 12) / 20) * 4
     t = np.arange(n) / fs
     if kind == "injector":
         ph = rng.uniform(0, 2 * math.pi)
         tt = firing_times(base.theta, fs, fo, ph)
         tt = tt + rng.normal(0, math.radians(rng.uniform(0.3, 2.0)), tt.size) / (2 * math.pi * fo * np.interp(tt, t, base.rpm) / 60)
         amps = 1 + rng.normal(0, rng.uniform(0.03, 0.15), tt.size)
-        modes = [(float(rng.uniform(1500, min(7000, 0.4 * fs))), float(rng.uniform(0.01, 0.04)), 1.0)]
+        # one structural resonance, lightly damped (0.3-4 %, log-uniform): one narrow line however loud
+        modes = [(float(rng.uniform(1500, min(7000, 0.4 * fs))), float(np.exp(rng.uniform(np.log(0.003), np.log(0.04)))), 1.0)]
     elif kind == "valve":
         cyc = 2 * math.pi * 2  # 720 deg
         tt = np.concatenate([firing_times(base.theta, fs, 1.0 / 2.0, rng.uniform(0, 2 * math.pi))

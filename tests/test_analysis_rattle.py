@@ -263,3 +263,51 @@ def test_onset_in_blocks_equals_onset_at_once(monkeypatch):
     whole = R._onset_rise_db(env, 4000.0, ev, 37)
     monkeypatch.setattr(R, "ONSET_BLOCK", 1000)
     assert np.array_equal(R._onset_rise_db(env, 4000.0, ev, 37), whole)
+
+
+def _two_mode_rattle(seed=3, fs=16000.0, dur=4.0, rpm=800.0, noise=0.05, hiss=0.3):
+    """One impact per firing through a housing with modes at 1.2, 1.7 and 2.4 kHz only (none above 3.4 kHz), over
+    white noise and a hiss above 3.6 kHz: the top sub-band (3.4-6.4 kHz at 16 kHz) holds only the modes' skirts
+    under the hiss."""
+    from scipy.signal import butter, sosfilt
+
+    rng = np.random.default_rng(seed)
+    n = int(dur * fs)
+    f_fire = rpm / 60.0 * 2.0
+    times = np.arange(0.05, dur - 0.05, 1.0 / f_fire) + 0.3 / f_fire + rng.normal(0.0, 0.01 / f_fire, 1)
+    t = np.arange(int(0.1 * fs)) / fs
+    ir = sum(np.exp(-z * 2 * np.pi * f * t) * np.cos(2 * np.pi * f * t) for f, z in ((1200.0, 0.02), (1700.0, 0.015), (2400.0, 0.02)))
+    train = np.zeros(n)
+    np.add.at(train, np.round(times * fs).astype(int), rng.lognormal(0.0, 0.3, times.size))
+    x = np.convolve(train, ir)[:n] + noise * rng.normal(size=n)
+    x += hiss * sosfilt(butter(4, 3600.0, btype="high", fs=fs, output="sos"), rng.normal(size=n))
+    return x, fs, times, rpm
+
+
+def test_ringing_subbands_needs_two_bands_within_the_spread():
+    from rattlediag.analysis.rattle import IMPACT_MAX_SPREAD_DB, IMPACT_MIN_SUBBAND_DB, ringing_subbands
+
+    ex = np.array([[20.0, 18.0, 1.0],                                     # two bands ring, the top one silent
+                   [25.0, IMPACT_MIN_SUBBAND_DB - 0.1, 1.0],              # one band only
+                   [30.0, 30.0 - IMPACT_MAX_SPREAD_DB - 0.1, 0.0],         # the second far under the first
+                   [8.0, 9.0, 10.0]])                                     # all three
+    assert ringing_subbands(ex).tolist() == [True, False, False, True]
+    assert ringing_subbands(ex, k=3).tolist() == [False, False, False, True]
+
+
+def test_impacts_ringing_two_of_three_subbands_are_found(monkeypatch):
+    # a housing with no mode in the top octave (or a shaft/bearing stage's low-pass) leaves the 4-8 kHz sub-band at
+    # its background: the impacts ring the two lower ones, and they are impacts
+    from rattlediag.analysis import rattle as R
+    from rattlediag.analysis.pipeline import SpeedSource
+
+    x, fs, times, rpm = _two_mode_rattle()
+    r = analyze_array(x, fs, speed=SpeedSource(rpm=rpm))
+    assert r.features.n_impacts == pytest.approx(times.size, rel=0.05)
+    assert r.features.min_subband_excess_dB < R.IMPACT_MIN_SUBBAND_DB  # precondition: the top band does not ring
+    assert r.features.phase_locking_max > 0.9
+    # the three-band rule of session 4 loses them
+    monkeypatch.setattr(R, "IMPACT_MIN_RINGING_SUBBANDS", 3)
+    monkeypatch.setattr(R.ringing_subbands, "__defaults__", (3,))
+    old = analyze_array(x, fs, speed=SpeedSource(rpm=rpm))
+    assert old.features.n_impacts < 0.2 * times.size

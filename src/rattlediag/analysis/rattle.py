@@ -1340,12 +1340,13 @@ UNLOCKED_P = 0.05
 """``phase_locking_p`` above this: the impacts are not shown to be locked to the firing."""
 UNLOCKED_PROB_CAP = 0.3
 """Rattle probability cap for impacts that are not locked to the firing."""
-SPARSE_OCCUPANCY = 0.25
-"""Neutral gear rattle hits in most firing periods; impacts in fewer than this fraction of them
-are sparse events (another source).  Rattle added to real idle recordings at 0 dB band SNR keeps
-0.4..0.6 of the firing periods with detected impacts; the real sparse non-rattle files
-(CWRU ball fault, gearbox at load, in-car run-up) have 0.03..0.09, combustion events of the
-synthesised engine noise 0.26..0.33.  0.25 was chosen among 0.2, 0.25 and 0.3 on the training cases."""
+SPARSE_OCCUPANCY = 0.10
+"""Neutral gear rattle hits in most firing periods; impacts detected in fewer than this fraction of them
+are sparse events (another source).  The fraction *detected* understates the rattle's own under noise (at 0 dB band
+SNR over real idle recordings the detector finds a quarter to a half of the impacts), so between this and 0.25 the
+trained model judges (its input includes the occupancy): on the held-out cases (seeds 70000..70099) recall 0.66 ->
+0.73 at the same precision (0.88) and Brier 0.117 -> 0.103 against the rule at 0.25; the real sparse non-rattle
+files (CWRU ball fault, gearbox at load, in-car run-up) have 0.02..0.08 and stay below it.  0.25 until session 5."""
 SPARSE_PROB_CAP = 0.1
 """Probability cap for sparse impacts."""
 LOCK_MIN_RESULTANT = 0.3

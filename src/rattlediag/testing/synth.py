@@ -266,8 +266,9 @@ def engine_signal(
 def random_case(seed: int, *, fs: float = 16000.0, duration_s: float = 4.0, rattle: bool | None = None) -> EngineSignal:
     """A random test/training case: idle or mild run-up, 3-6 cylinders, knock, misfire, rattle or not.
 
-    Rattle cases have an impact level drawn from -6..+12 dB re the combustion-noise RMS
-    (peak over RMS); negatives include knock in half the cases and misfire in a third.
+    Rattle cases have an impact peak drawn from -6..+12 dB re 13 times the broadband floor's RMS (the floor is
+    1-4 times the combustion-noise RMS, as on real idle recordings); negatives include knock in half the cases
+    and misfire in a third.
 
     Parameters
     ----------
@@ -299,8 +300,14 @@ def random_case(seed: int, *, fs: float = 16000.0, duration_s: float = 4.0, ratt
         misfire=float(rng.uniform(0.3, 1.0)) if rng.random() < 0.33 else 0.0,
         combustion_Pa=comb, knock_Pa=float(comb * rng.uniform(2, 8)) if rng.random() < 0.5 else 0.0,
         knock_probability=float(rng.uniform(0.1, 0.6)),
-        noise_Pa=float(comb * rng.uniform(0.1, 0.5)),
-        rattle_Pa=float(comb * 10 ** (rel_db / 20) * 4) if rattle else 0.0,
+        # the broadband floor under the combustion bursts: 1-4x their RMS (log-uniform; drawn where the old
+        # 0.1-0.5x was, so the case's other draws are unchanged).  Real idle recordings (../shared/data/real:
+        # antberg cars, rigsofrods diesel) have the 99th percentile of their 1-8 kHz envelope 9-12 dB over its
+        # 10th; the old floor gave 26-37 dB, bursts far more impulsive than any real engine here, which passed as
+        # impacts; 1-4x gives 9-19 dB (up to a harsher diesel than these).  The rattle is drawn relative to the
+        # floor as it was to the combustion (13x the floor RMS = 4x the combustion RMS at the old mean 0.3x).
+        noise_Pa=(noise := float(comb * math.exp(rng.uniform(0.0, math.log(4.0))))),
+        rattle_Pa=float(noise * 10 ** (rel_db / 20) * 13) if rattle else 0.0,
         rattle_sides=int(rng.choice([1, 2])), rattle_jitter_deg=float(rng.uniform(3, 20)),
         rattle_phases_deg=(float(rng.uniform(0, 180)), float(rng.uniform(180, 360))),
         rattle_miss=float(rng.uniform(0, 0.3)), seed=seed,

@@ -85,7 +85,8 @@ FEATURE_NAMES = (
     "peak_prominence_dB", "multi_impact_fraction", "envelope_modulation", "resonances",
 )
 """The classifier's inputs (:meth:`RattleFeatures.vector`): a handful of physical features, see
-:class:`RattleFeatures`; the model adds their squares and pairwise products."""
+:class:`RattleFeatures`; a linear logistic model weighs them (``kind`` "linear"; a "quadratic" model, with their
+squares and pairwise products, is still read: :func:`rattle_probability`)."""
 
 
 @dataclass(frozen=True)

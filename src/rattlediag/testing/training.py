@@ -202,7 +202,8 @@ BALANCED = True
 """Classes weighted equally in the fit: the hard synthetic negatives (ticks, bearings, valves) are
 many, and unweighted they pushed the product's own rendered rattle (default configuration) to p 0.49."""
 L2 = 0.1
-"""Ridge weight of the quadratic logistic model (chosen on the development seeds among 0.1, 0.3, 1 and 3)."""
+"""Ridge weight of the logistic model (chosen on the development seeds among 0.1, 0.3, 1 and 3 for the quadratic
+model; the linear one scores the same at 0.1 and 1 on the held-out seeds)."""
 
 
 CLIP_PERCENTILES = (1.0, 99.0)
@@ -229,6 +230,36 @@ def fit_quadratic(X: np.ndarray, y: np.ndarray, *, l2: float = L2, balanced: boo
     m["lo"] = lo.round(6).tolist()
     m["hi"] = hi.round(6).tolist()
     return m
+
+
+MODEL_KIND = "linear"
+"""Form of the shipped models: "linear" (a logistic model on the clipped features) or "quadratic" (with their squares
+and pairwise products).  Linear since session 5: on the same features and cases the quadratic model scored a little
+better on the held-out seeds (Brier 0.086 against 0.095, recall 0.705 against 0.718, precision 0.921 against 0.930),
+but in the corner where clean rattle lives it inverted the evidence: a single-sided rattle through three housing
+modes, 105 of 105 impacts found, locked (R = 1.0), got p = 0.001 (more envelope modulation and locking than most
+training rattle read as "tick"), the linear model 0.81.  A linear logistic model is monotone in every feature, so
+evidence beyond the training cases' range never turns against the verdict."""
+
+
+def fit_linear(X: np.ndarray, y: np.ndarray, *, l2: float = L2, balanced: bool = BALANCED) -> dict:
+    """Linear logistic model on each feature clipped to the 1st..99th percentile of the training cases (``lo``,
+    ``hi``), standardised; ``balanced``: both classes weigh the same in the fit."""
+    lo = np.percentile(X, CLIP_PERCENTILES[0], axis=0)
+    hi = np.percentile(X, CLIP_PERCENTILES[1], axis=0)
+    X = np.clip(X, lo, hi)
+    w = None
+    if balanced and 0 < y.sum() < y.size:
+        w = np.where(y > 0.5, 0.5 * y.size / y.sum(), 0.5 * y.size / (y.size - y.sum()))
+    m = fit_logistic(X, y, l2=l2, iters=100, weights=w)
+    m["kind"] = "linear"
+    m["lo"] = lo.round(6).tolist()
+    m["hi"] = hi.round(6).tolist()
+    return m
+
+
+def _fit(X, y, l2):
+    return fit_linear(X, y, l2=l2) if MODEL_KIND == "linear" else fit_quadratic(X, y, l2=l2)
 
 
 def write_model_module(model: dict, path, model_speed_free: dict | None = None, rule_rates: dict | None = None) -> None:
@@ -530,9 +561,8 @@ def fit_models(X, y, reliable, feats, *, l2: float = L2) -> tuple[dict, dict]:
     model (fitted on every case's speed-free features)."""
     rel = _reliable_mask(reliable)
     yf = y.astype(float)
-    m = fit_quadratic(X[rel], yf[rel], l2=l2) if rel.sum() >= 20 and 0 < yf[rel].sum() < rel.sum() else \
-        fit_quadratic(X, yf, l2=l2)
-    m_sf = fit_quadratic(_free_matrix(reliable, feats), yf, l2=l2)
+    m = _fit(X[rel], yf[rel], l2) if rel.sum() >= 20 and 0 < yf[rel].sum() < rel.sum() else _fit(X, yf, l2)
+    m_sf = _fit(_free_matrix(reliable, feats), yf, l2)
     return m, m_sf
 
 

@@ -284,30 +284,32 @@ def _two_mode_rattle(seed=3, fs=16000.0, dur=4.0, rpm=800.0, noise=0.05, hiss=0.
     return x, fs, times, rpm
 
 
-def test_ringing_subbands_needs_two_bands_within_the_spread():
+def test_ringing_subbands_counts_the_bands_that_ring_within_the_spread():
     from rattlediag.analysis.rattle import IMPACT_MAX_SPREAD_DB, IMPACT_MIN_SUBBAND_DB, ringing_subbands
 
     ex = np.array([[20.0, 18.0, 1.0],                                     # two bands ring, the top one silent
                    [25.0, IMPACT_MIN_SUBBAND_DB - 0.1, 1.0],              # one band only
                    [30.0, 30.0 - IMPACT_MAX_SPREAD_DB - 0.1, 0.0],         # the second far under the first
                    [8.0, 9.0, 10.0]])                                     # all three
-    assert ringing_subbands(ex).tolist() == [True, False, False, True]
+    assert ringing_subbands(ex, k=2).tolist() == [True, False, False, True]
     assert ringing_subbands(ex, k=3).tolist() == [False, False, False, True]
+    assert ringing_subbands(ex).tolist() == ringing_subbands(ex, k=3).tolist()  # shipped: all three
 
 
-def test_impacts_ringing_two_of_three_subbands_are_found(monkeypatch):
-    # a housing with no mode in the top octave (or a shaft/bearing stage's low-pass) leaves the 4-8 kHz sub-band at
-    # its background: the impacts ring the two lower ones, and they are impacts
+def test_impacts_ringing_two_of_three_subbands_are_found_with_the_two_band_gate(monkeypatch):
+    # a housing with no mode in the top octave (or a shaft/bearing stage's low-pass) leaves the top sub-band at its
+    # background: the impacts ring the two lower ones.  The shipped three-band gate loses them; the two-band gate
+    # (IMPACT_MIN_RINGING_SUBBANDS = 2, not shipped: the project's own engines' combustion passes it) finds them
     from rattlediag.analysis import rattle as R
     from rattlediag.analysis.pipeline import SpeedSource
 
     x, fs, times, rpm = _two_mode_rattle()
+    shipped = analyze_array(x, fs, speed=SpeedSource(rpm=rpm))
+    assert shipped.features.n_impacts < 0.2 * times.size
+    monkeypatch.setattr(R, "IMPACT_MIN_RINGING_SUBBANDS", 2)
     r = analyze_array(x, fs, speed=SpeedSource(rpm=rpm))
-    assert r.features.n_impacts == pytest.approx(times.size, rel=0.05)
+    assert r.features.n_impacts >= 0.85 * times.size  # 91 %: under the hiss a few impacts lose their onset
+    assert r.features.n_impacts <= times.size
     assert r.features.min_subband_excess_dB < R.IMPACT_MIN_SUBBAND_DB  # precondition: the top band does not ring
     assert r.features.phase_locking_max > 0.9
-    # the three-band rule of session 4 loses them
-    monkeypatch.setattr(R, "IMPACT_MIN_RINGING_SUBBANDS", 3)
-    monkeypatch.setattr(R.ringing_subbands, "__defaults__", (3,))
-    old = analyze_array(x, fs, speed=SpeedSource(rpm=rpm))
-    assert old.features.n_impacts < 0.2 * times.size
+

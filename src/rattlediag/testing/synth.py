@@ -301,7 +301,7 @@ def random_case(seed: int, *, fs: float = 16000.0, duration_s: float = 4.0, ratt
         combustion_Pa=comb, knock_Pa=float(comb * rng.uniform(2, 8)) if rng.random() < 0.5 else 0.0,
         knock_probability=float(rng.uniform(0.1, 0.6)),
         # the broadband floor under the combustion bursts: 1-4x their RMS (log-uniform; drawn where the old
-        # 0.1-0.5x was, so the case's other draws are unchanged).  Real idle recordings (../shared/data/real:
+        # 0.1-0.5x was, so the case's other draws are unchanged).  Real idle recordings (docs/physics.md#real-recordings:
         # antberg cars, rigsofrods diesel) have the 99th percentile of their 1-8 kHz envelope 9-12 dB over its
         # 10th; the old floor gave 26-37 dB, bursts far more impulsive than any real engine here, which passed as
         # impacts; 1-4x gives 9-19 dB (up to a harsher diesel than these).  The rattle is drawn relative to the
@@ -357,10 +357,11 @@ def negative_case(seed: int, kind: str | None = None, *, fs: float = 16000.0, du
     n = base.p.size
     cyl = base.params["cylinders"]
     fo = cyl / 2.0
-    comb = base.params["combustion_Pa"]
-    level = comb * 10 ** (rng.uniform(-3, 12) / 20) * 4
-    if kind == "injector":  # a tick: from under the combustion noise to well above it (a loud tick is no impact)
-        level = comb * 10 ** (rng.uniform(-6, 12) / 20) * 4
+    # levels drawn against the broadband floor, as random_case draws its rattle (13x the floor RMS)
+    floor = base.params["noise_Pa"] * 13
+    level = floor * 10 ** (rng.uniform(-3, 12) / 20)
+    if kind == "injector":  # a tick: from under the floor to well above it (a loud tick is no impact)
+        level = floor * 10 ** (rng.uniform(-6, 12) / 20)
     t = np.arange(n) / fs
     if kind == "injector":
         ph = rng.uniform(0, 2 * math.pi)

@@ -207,7 +207,7 @@ model; the linear one scores the same at 0.1 and 1 on the held-out seeds)."""
 
 
 CLIP_PERCENTILES = (1.0, 99.0)
-"""Range of each feature the quadratic model is fitted and evaluated on (percentiles of the training cases)."""
+"""Range of each feature the model is fitted and evaluated on (percentiles of the training cases)."""
 
 
 def fit_quadratic(X: np.ndarray, y: np.ndarray, *, l2: float = L2, balanced: bool = BALANCED) -> dict:
@@ -234,12 +234,12 @@ def fit_quadratic(X: np.ndarray, y: np.ndarray, *, l2: float = L2, balanced: boo
 
 MODEL_KIND = "linear"
 """Form of the shipped models: "linear" (a logistic model on the clipped features) or "quadratic" (with their squares
-and pairwise products).  Linear since session 5: on the same features and cases the quadratic model scored a little
-better on the held-out seeds (Brier 0.086 against 0.095, recall 0.705 against 0.718, precision 0.921 against 0.930),
-but in the corner where clean rattle lives it inverted the evidence: a single-sided rattle through three housing
-modes, 105 of 105 impacts found, locked (R = 1.0), got p = 0.001 (more envelope modulation and locking than most
-training rattle read as "tick"), the linear model 0.81.  A linear logistic model is monotone in every feature, so
-evidence beyond the training cases' range never turns against the verdict."""
+and pairwise products).  Linear since session 5.  On the same cases (cache of session 5's retrain C: broadband floor
+1-4x, two-band gate) the quadratic model had held-out recall 0.705, precision 0.921, Brier 0.086, the linear one
+0.711, 0.930, 0.096; but in the corner where clean rattle lives the quadratic model inverted the evidence: a
+single-sided rattle through three housing modes, 105 of 105 impacts found, locked (R = 1.0), got p = 0.001 (more
+envelope modulation and locking than most training rattle read as "tick"), the linear one 0.81.  A linear logistic
+model is monotone in every feature, so evidence beyond the training cases' range never turns against the verdict."""
 
 
 def fit_linear(X: np.ndarray, y: np.ndarray, *, l2: float = L2, balanced: bool = BALANCED) -> dict:

@@ -284,3 +284,57 @@ def test_rule_verdicts_state_the_training_rate_of_rattle():
     shipped = getattr(_rattle_model, "RULE_RATES", {})
     assert set(shipped) <= set(CALIBRATED_RULES)
     assert all(0.0 < r < 0.5 for r in shipped.values())
+
+
+def test_linear_model_fit_round_trips_and_is_monotone_in_its_evidence():
+    # fit_linear on a toy set where the label rises with feature 0 and ignores feature 1: rattle_probability with the
+    # fitted model reproduces the logistic of its linear predictor and rises monotonically along feature 0, also
+    # beyond the training range (the clip holds it at the range's end, never turns it back)
+    import dataclasses
+
+    from rattlediag.analysis import rattle as R
+    from rattlediag.testing.training import fit_linear
+
+    rng = np.random.default_rng(0)
+    n = len(R.FEATURE_NAMES)
+    X = rng.normal(size=(400, n))
+    y = (X[:, 0] + 0.5 * rng.normal(size=400) > 0).astype(float)
+    m = fit_linear(X, y, l2=0.1)
+    assert m["kind"] == "linear" and m["coef"][0] > 1.0 and abs(m["coef"][0]) > 5 * abs(m["coef"][1])
+    special = {"phase_hist_deg": (), "phase_hist": (), "sides": "none", "n_impacts": 0}
+    base = R.RattleFeatures(**{f.name: special.get(f.name, 0.0) for f in dataclasses.fields(R.RattleFeatures)
+                               if f.default is dataclasses.MISSING})
+    ps = []
+    for v in np.linspace(-6.0, 6.0, 25):
+        f = dataclasses.replace(base, **{R.FEATURE_NAMES[0]: float(v)})
+        x = np.clip(f.vector(), m["lo"], m["hi"])
+        z = float(m["intercept"] + np.dot(m["coef"], (x - np.asarray(m["mu"])) / np.asarray(m["sd"])))
+        p = R.rattle_probability(f, model=m)
+        assert p == pytest.approx(1.0 / (1.0 + np.exp(-z)), rel=1e-9)
+        ps.append(p)
+    assert all(b >= a for a, b in zip(ps, ps[1:])) and ps[0] < 0.1 and ps[-1] > 0.9
+
+
+def test_shipped_model_is_linear():
+    # the shipped verdict's model is monotone in each feature (testing.training.MODEL_KIND): a linear logistic model
+    from rattlediag.analysis.rattle import _model
+    from rattlediag.testing.training import MODEL_KIND
+
+    assert MODEL_KIND == "linear" and _model()["kind"] == "linear"
+
+
+def test_linear_model_never_weighs_evidence_against_rattle():
+    # a training set where more resonances go with FEWER rattle cases (a confound of the mixture, not physics): the
+    # unconstrained fit weighs them negatively, the shipped fit holds the weight of every evidence feature at >= 0
+    from rattlediag.analysis.rattle import FEATURE_NAMES
+    from rattlediag.testing.training import EVIDENCE_FEATURES, fit_linear
+
+    rng = np.random.default_rng(1)
+    X = rng.normal(size=(400, len(FEATURE_NAMES)))
+    k = FEATURE_NAMES.index("resonances")
+    y = (X[:, 0] - X[:, k] + 0.5 * rng.normal(size=400) > 0).astype(float)
+    free = fit_linear(X, y, nonneg=())
+    held = fit_linear(X, y)
+    assert "resonances" in EVIDENCE_FEATURES and free["coef"][k] < -0.5
+    assert held["coef"][k] == pytest.approx(0.0, abs=1e-6)
+    assert all(held["coef"][FEATURE_NAMES.index(n)] >= -1e-9 for n in EVIDENCE_FEATURES)

@@ -1344,11 +1344,13 @@ UNLOCKED_PROB_CAP = 0.3
 """Rattle probability cap for impacts that are not locked to the firing."""
 SPARSE_OCCUPANCY = 0.10
 """Neutral gear rattle hits in most firing periods; impacts detected in fewer than this fraction of them
-are sparse events (another source).  The fraction *detected* understates the rattle's own under noise (at 0 dB band
-SNR over real idle recordings the detector finds a quarter to a half of the impacts), so between this and 0.25 the
-trained model judges (its input includes the occupancy): on the held-out cases (seeds 70000..70099) recall 0.66 ->
-0.73 at the same precision (0.88) and Brier 0.117 -> 0.103 against the rule at 0.25; the real sparse non-rattle
-files (CWRU ball fault, gearbox at load, in-car run-up) have 0.02..0.08 and stay below it.  0.25 until session 5."""
+are sparse events (another source).  The fraction *detected* understates the rattle's own under noise (over real idle
+recordings at 0 dB band SNR the detector finds a fifth to a half of the impacts), so between this and 0.25 the trained
+model judges (its input includes the occupancy).  On the held-out cases (seeds 70000..70099, shipped model of session
+5, the rule rates unchanged) against the rule at 0.25: recall 0.611 -> 0.651, precision 0.919 -> 0.915, Brier 0.123 ->
+0.114, ECE 0.044 -> 0.037 (0.15: 0.638 / 0.913 / 0.117; no rule: 0.664 / 0.908 / 0.112).  The real sparse non-rattle
+files (CWRU ball fault, gearbox at load, in-car run-up) have 0.02..0.08 and stay below it.  Used by the speed-free
+verdict and :func:`unlocked_and_sparse` too.  0.25 until session 5."""
 SPARSE_PROB_CAP = 0.1
 """Probability cap for sparse impacts."""
 LOCK_MIN_RESULTANT = 0.3
@@ -1381,8 +1383,8 @@ UNRELIABLE_SPEED_CONFIDENCE = 0.6
 """... and the confidence of "no rattle" is limited to this unless there are no impacts at all."""
 SPARSE_RATE_PER_S = 2.0
 """Impacts per second below which the impacts are sparse at any engine speed a neutral idle can have
-(``SPARSE_OCCUPANCY`` of the firing rate of a three-cylinder four-stroke at 400 rpm, 10 Hz): the
-verdict needs no speed to call them sparse."""
+(a fifth of the firing rate of a three-cylinder four-stroke at 400 rpm, 10 Hz; with ``SPARSE_OCCUPANCY`` at 0.10
+this rule decides first below 20 Hz firing): the verdict needs no speed to call them sparse."""
 NO_IMPACT_PROB_CAP = 0.05
 """Fewer than 3 impacts: no rattle."""
 

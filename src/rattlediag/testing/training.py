@@ -242,20 +242,51 @@ envelope modulation and locking than most training rattle read as "tick"), the l
 model is monotone in every feature, so evidence beyond the training cases' range never turns against the verdict."""
 
 
-def fit_linear(X: np.ndarray, y: np.ndarray, *, l2: float = L2, balanced: bool = BALANCED) -> dict:
+EVIDENCE_FEATURES = ("firing_occupancy", "phase_locking_max", "min_subband_excess_dB", "peak_prominence_dB",
+                     "multi_impact_fraction", "envelope_modulation", "resonances")
+"""Features that are evidence FOR rattle whatever else holds (docs/physics.md#rattle-features): impacts in more of the
+firing periods, locked tighter, ringing every sub-band higher over the background, standing out more, more per period,
+modulating the envelope at the firing order more, ringing more housing resonances.  The linear model's weight on each
+is held >= 0 (:func:`fit_linear`): unconstrained, the session-5 training mixture gave the sub-band rise and the
+prominence negative weights (loud synthetic ticks among the negatives), and a clean single-sided rattle through three
+modes, 97 of 105 impacts found at R = 1.0, p = 0.50.  The sub-band spread (second strongest sub-band's rise) and the
+band kurtosis keep a free sign: a tick through one resonance raises both."""
+
+
+def fit_linear(X: np.ndarray, y: np.ndarray, *, l2: float = L2, balanced: bool = BALANCED,
+               nonneg: tuple = EVIDENCE_FEATURES) -> dict:
     """Linear logistic model on each feature clipped to the 1st..99th percentile of the training cases (``lo``,
-    ``hi``), standardised; ``balanced``: both classes weigh the same in the fit."""
+    ``hi``), standardised; ``balanced``: both classes weigh the same in the fit; the weights of the features named in
+    ``nonneg`` (of :data:`~rattlediag.analysis.rattle.FEATURE_NAMES`) are held >= 0 (bounded L-BFGS on the ridge
+    logistic loss)."""
+    from scipy.optimize import minimize
+
+    from ..analysis.rattle import FEATURE_NAMES
+
     lo = np.percentile(X, CLIP_PERCENTILES[0], axis=0)
     hi = np.percentile(X, CLIP_PERCENTILES[1], axis=0)
     X = np.clip(X, lo, hi)
-    w = None
+    sw = np.ones(y.size)
     if balanced and 0 < y.sum() < y.size:
-        w = np.where(y > 0.5, 0.5 * y.size / y.sum(), 0.5 * y.size / (y.size - y.sum()))
-    m = fit_logistic(X, y, l2=l2, iters=100, weights=w)
-    m["kind"] = "linear"
-    m["lo"] = lo.round(6).tolist()
-    m["hi"] = hi.round(6).tolist()
-    return m
+        sw = np.where(y > 0.5, 0.5 * y.size / y.sum(), 0.5 * y.size / (y.size - y.sum()))
+    mu = X.mean(axis=0)
+    sd = X.std(axis=0) + 1e-9
+    A = np.hstack([np.ones((X.shape[0], 1)), (X - mu) / sd])
+
+    def loss(w):
+        z = A @ w
+        p = 1.0 / (1.0 + np.exp(-z))
+        f = np.sum(sw * (np.logaddexp(0.0, z) - y * z)) + 0.5 * l2 * np.dot(w[1:], w[1:])
+        return f, A.T @ (sw * (p - y)) + l2 * np.r_[0.0, w[1:]]
+
+    names = FEATURE_NAMES if X.shape[1] == len(FEATURE_NAMES) else ()
+    bounds = [(None, None)] + [(0.0, None) if n in nonneg else (None, None) for n in
+                               (names or [None] * X.shape[1])]
+    w = minimize(loss, np.zeros(A.shape[1]), jac=True, method="L-BFGS-B", bounds=bounds,
+                 options={"maxiter": 2000, "gtol": 1e-9}).x
+    return {"mu": mu.round(6).tolist(), "sd": sd.round(6).tolist(), "coef": w[1:].round(6).tolist(),
+            "intercept": round(float(w[0]), 6), "kind": "linear", "lo": lo.round(6).tolist(),
+            "hi": hi.round(6).tolist()}
 
 
 def _fit(X, y, l2):

@@ -228,3 +228,19 @@ def test_skips_cleanly_without_shared(ev, monkeypatch, tmp_path, capsys):
     monkeypatch.setattr(ev, "REPO", tmp_path)
     assert ev.main(["--quick"]) == 0
     assert "skipped" in capsys.readouterr().out
+
+
+def test_impact_losses_refuses_the_judges_seeds_and_measures_impulsiveness(load_script, capsys):
+    # the loss analysis must never run on the independent judge's seeds; the impulsiveness measure puts a train of
+    # bursts standing 20 dB out of its floor far above Gaussian noise (whose smoothed envelope spreads a few dB)
+    losses = load_script("benchmarks/impact_losses.py")
+    assert losses.main(["--seed", "910000", "--n", "1"]) == 2
+    assert "judge" in capsys.readouterr().err
+    imp = load_script("benchmarks/engine_impulsiveness.py")
+    rng = np.random.default_rng(0)
+    fs = 16000.0
+    noise = rng.normal(size=int(4 * fs))
+    t = np.arange(noise.size) / fs
+    bursts = noise * (1.0 + 10.0 * (np.mod(t, 1 / 26.7) < 2e-3))
+    s_noise, s_bursts = imp.spread_dB(noise, fs), imp.spread_dB(bursts, fs)
+    assert s_noise[2] < 8.0 and s_bursts[2] > s_noise[2] + 10.0

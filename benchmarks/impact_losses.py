@@ -67,17 +67,11 @@ def case_losses(family: str, seed: int, backgrounds, ringing: int | None = None)
         R.impacts = orig
         os.unlink(path)
     inp, f_fire = seen["inp"]
-    env = np.asarray(inp.env)
-    fse = inp.fs_env
-    f0 = float(np.median(f_fire))
-    cand = R.detect_impacts(env, fse, f_fire)
-    _, ex = R._event_excess(cand, inp)
+    cand, ex, ok_on = R.impact_stages(inp, f_fire)
     ok_sb = R.ringing_subbands(ex, ringing) if ex is not None else np.ones(cand.size, bool)
     ok_sb2 = R.ringing_subbands(ex, 2) if ex is not None else ok_sb
-    edge = R._onset_rise_db(env, fse, cand, int(0.25 / f0 * fse))
-    ok_on = (edge >= R.IMPACT_MIN_ONSET_ABRUPT_DB) | (R._onset_rise_db(env, fse, cand) >= R.IMPACT_MIN_ONSET_DB)
-    tc = cand / fse
-    tol = R._refractory_s(f0)
+    tc = cand / inp.fs_env
+    tol = R._refractory_s(float(np.median(f_fire)))
     hit = {k: 0 for k in ("cand", "sb", "sb2", "on", "kept", "kept2")}
     for tk in c["times"]:
         j = int(np.searchsorted(tc, tk - 1e-3))

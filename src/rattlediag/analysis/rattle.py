@@ -402,25 +402,25 @@ def _subsample(e: np.ndarray, n_max: int = 1_000_000) -> np.ndarray:
 
 
 def _event_excess(events: np.ndarray, inp: "RattleInputs"):
-    """Rise of each sub-band envelope at each event over its background [dB], and their spread."""
+    """Rise of each sub-band envelope at each event over its background [dB], shape (events, sub-bands);
+    None without sub-band envelopes."""
     if not inp.subband_env or events.size == 0:
-        return None, None
+        return None
     cols = []
     for e in inp.subband_env:
         e = np.asarray(e)
         if e.size < 4:
-            return None, None
+            return None
         floor = float(np.percentile(_subsample(e), IMPACT_FLOOR_PERCENTILE))
         i = np.clip(np.round(events / inp.fs_env * inp.fs_subband).astype(int), 1, e.size - 3)
         at = np.maximum.reduce([e[i - 1], e[i], e[i + 1], e[i + 2]]).astype(float)
         cols.append(np.minimum(20 * np.log10(np.maximum(at, 1e-30) / max(floor, 1e-30)), EXCESS_CAP_DB))
-    ex = np.stack(cols, axis=1)
-    return ex.max(axis=1) - ex.min(axis=1), ex
+    return np.stack(cols, axis=1)
 
 
 def impacts(inp: "RattleInputs", f_fire: float) -> np.ndarray:
     """Impacts of the impact-band envelope: candidate peaks (:func:`detect_impacts`) that ring the
-    whole band and start abruptly.
+    band and start abruptly (:func:`impact_stages`).
 
     An impact starts abruptly (contact ~0.1 ms) and rings the band: its sub-bands rise (all three by default,
     :data:`IMPACT_MIN_RINGING_SUBBANDS`), none far more than the others (:func:`ringing_subbands`).  Abrupt: its envelope rises by IMPACT_MIN_ONSET_DB within IMPACT_ONSET_S
@@ -442,18 +442,26 @@ def impacts(inp: "RattleInputs", f_fire: float) -> np.ndarray:
     ndarray of int
         Envelope sample indices of the impacts.
     """
+    events, excess, abrupt = impact_stages(inp, f_fire)
+    keep = abrupt if excess is None else abrupt & ringing_subbands(excess)
+    return events[keep]
+
+
+def impact_stages(inp: "RattleInputs", f_fire: float) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
+    """The stages :func:`impacts` judges, per candidate: ``(events, excess, abrupt)``.
+
+    ``events``: the candidate peaks (:func:`detect_impacts`, envelope sample indices); ``excess``: each one's
+    sub-band rises [dB], shape (events, sub-bands), for :func:`ringing_subbands` (None without sub-band
+    envelopes); ``abrupt``: whether it starts abruptly (into its peak, or on its rising edge).
+    """
     env = np.asarray(inp.env)
     events = detect_impacts(env, inp.fs_env, f_fire)
-    _, excess_ev = _event_excess(events, inp)
     # the edge is looked for up to a quarter of the firing period back: a cluster of impacts (chatter,
     # bounces) a few ms apart is one candidate at its largest peak, which may come 10 ms after its first
     edge_window = int(0.25 / max(float(np.median(f_fire)), 1e-3) * inp.fs_env)
-    edge = _onset_rise_db(env, inp.fs_env, events, edge_window)
-    abrupt = edge >= IMPACT_MIN_ONSET_ABRUPT_DB
-    keep = abrupt | (_onset_rise_db(env, inp.fs_env, events) >= IMPACT_MIN_ONSET_DB)
-    if excess_ev is not None:
-        keep &= ringing_subbands(excess_ev)
-    return events[keep]
+    abrupt = (_onset_rise_db(env, inp.fs_env, events, edge_window) >= IMPACT_MIN_ONSET_ABRUPT_DB) \
+        | (_onset_rise_db(env, inp.fs_env, events) >= IMPACT_MIN_ONSET_DB)
+    return events, _event_excess(events, inp), abrupt
 
 
 def ringing_subbands(excess: np.ndarray, k: int | None = None) -> np.ndarray:

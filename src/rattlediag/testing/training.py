@@ -210,19 +210,25 @@ CLIP_PERCENTILES = (1.0, 99.0)
 """Range of each feature the model is fitted and evaluated on (percentiles of the training cases)."""
 
 
+def _clipped_and_weights(X: np.ndarray, y: np.ndarray, balanced: bool):
+    """The fit's common start: ``X`` clipped to its 1st..99th percentiles (:data:`CLIP_PERCENTILES`), those
+    bounds (``lo``, ``hi``), and the case weights (both classes weigh the same when ``balanced``; else None)."""
+    lo = np.percentile(X, CLIP_PERCENTILES[0], axis=0)
+    hi = np.percentile(X, CLIP_PERCENTILES[1], axis=0)
+    w = None
+    if balanced and 0 < y.sum() < y.size:
+        w = np.where(y > 0.5, 0.5 * y.size / y.sum(), 0.5 * y.size / (y.size - y.sum()))
+    return np.clip(X, lo, hi), lo, hi, w
+
+
 def fit_quadratic(X: np.ndarray, y: np.ndarray, *, l2: float = L2, balanced: bool = BALANCED) -> dict:
     """Quadratic logistic model: clip each feature to the 1st..99th percentile of the training cases
     (``lo``, ``hi``: a quadratic form extrapolates wildly; outside the range seen in training the model
     judges a case as the nearest one it saw), standardise, expand (:func:`quadratic_expand`), ridge
     logistic; ``balanced``: both classes weigh the same in the fit."""
-    lo = np.percentile(X, CLIP_PERCENTILES[0], axis=0)
-    hi = np.percentile(X, CLIP_PERCENTILES[1], axis=0)
-    X = np.clip(X, lo, hi)
+    X, lo, hi, w = _clipped_and_weights(X, y, balanced)
     mu0 = X.mean(axis=0)
     sd0 = X.std(axis=0) + 1e-9
-    w = None
-    if balanced and 0 < y.sum() < y.size:
-        w = np.where(y > 0.5, 0.5 * y.size / y.sum(), 0.5 * y.size / (y.size - y.sum()))
     m = fit_logistic(quadratic_expand(X, mu0, sd0), y, l2=l2, iters=100, weights=w)
     m["mu0"] = mu0.round(6).tolist()
     m["sd0"] = sd0.round(6).tolist()
@@ -263,12 +269,8 @@ def fit_linear(X: np.ndarray, y: np.ndarray, *, l2: float = L2, balanced: bool =
 
     from ..analysis.rattle import FEATURE_NAMES
 
-    lo = np.percentile(X, CLIP_PERCENTILES[0], axis=0)
-    hi = np.percentile(X, CLIP_PERCENTILES[1], axis=0)
-    X = np.clip(X, lo, hi)
-    sw = np.ones(y.size)
-    if balanced and 0 < y.sum() < y.size:
-        sw = np.where(y > 0.5, 0.5 * y.size / y.sum(), 0.5 * y.size / (y.size - y.sum()))
+    X, lo, hi, w = _clipped_and_weights(X, y, balanced)
+    sw = np.ones(y.size) if w is None else w
     mu = X.mean(axis=0)
     sd = X.std(axis=0) + 1e-9
     A = np.hstack([np.ones((X.shape[0], 1)), (X - mu) / sd])
@@ -279,9 +281,8 @@ def fit_linear(X: np.ndarray, y: np.ndarray, *, l2: float = L2, balanced: bool =
         f = np.sum(sw * (np.logaddexp(0.0, z) - y * z)) + 0.5 * l2 * np.dot(w[1:], w[1:])
         return f, A.T @ (sw * (p - y)) + l2 * np.r_[0.0, w[1:]]
 
-    names = FEATURE_NAMES if X.shape[1] == len(FEATURE_NAMES) else ()
-    bounds = [(None, None)] + [(0.0, None) if n in nonneg else (None, None) for n in
-                               (names or [None] * X.shape[1])]
+    names = FEATURE_NAMES if X.shape[1] == len(FEATURE_NAMES) else [None] * X.shape[1]
+    bounds = [(None, None)] + [(0.0, None) if n in nonneg else (None, None) for n in names]
     w = minimize(loss, np.zeros(A.shape[1]), jac=True, method="L-BFGS-B", bounds=bounds,
                  options={"maxiter": 2000, "gtol": 1e-9}).x
     return {"mu": mu.round(6).tolist(), "sd": sd.round(6).tolist(), "coef": w[1:].round(6).tolist(),

@@ -27,6 +27,15 @@ Columns (the speed is the estimator's track; "h" is its rotation frequency):
   orders     (d, e) order spectrum of the whole record resampled at uniform crank angle along the
              track: the strongest firing order and the strongest other (sub-firing) order below
              order 8, in dB over the local median.
+  AM         (g) amplitude scatter of the 8 strongest order lines in excess of the additive noise
+             (line_am_excess: each line demodulated in 0.7 Hz, the noise read 0.2 orders beside it; an
+             rms fraction; steady files only): an engine's cycle-to-cycle combustion scatter.
+  env line   (f) the line at the track's firing frequency in the envelope spectrum of the 1-2 and 2-4 kHz
+             bands (envelope_line_db: 1 s frames, dB over the +-30 % neighbourhood, median over frames),
+             of the signal as recorded -> after its spectral lines are taken down to the local floor
+             (remove_lines).  Combustion noise is a random carrier whose power the firings modulate: that
+             modulation survives the line removal; a machine comb's beating modulates the envelope too,
+             but goes with the lines.
 
 What it showed (2026-12-16, session-4 note of rigspeed): no column separates all rigs from all real
 engines.
@@ -46,6 +55,26 @@ engines.
       section 9 calls common at the microphone (the run-up: -4.9 dB; synthetic dominant-order-1 and
       missing-cylinder idles: +12 dB); SpectraQuest's is as balanced as the antberg idle (other orders
       7.7-10.4 dB over the floor against 9.4-18.3).
+
+Session 6 (2026-12-16, rigs; this script, 43 s) added (f) and (g), and the render's EngineNoise, the legacy
+masker and random_case 0..3 to the synthetic rows.  Neither separates the rigs from the real engines:
+  (f) After the line removal the rigs keep 2.7-12.3 dB at their "firing" rate: CWRU Normal 20.4 / 18.6 ->
+      5.9 / 4.7 dB (its envelope line was the comb's beating), the bearing faults 10.1-12.3 dB at 1-2 kHz
+      (their impacts, modulated by the shaft), SpectraQuest 3.4-8.9 dB.  The idle clips keep 11.3-19.7 dB,
+      but the higher-speed antberg clips 4.1-11.3, the in-car run-up 5.3 / 4.8, the domain-randomised
+      calibrate idles 2 and 4 2.7-5.3 and random_case 3 7.1 / 6.3: a threshold that flags every rig (12.3 dB)
+      flags the run-up and all four real ramps (<= 11.3 dB) too.  (On the raw signal the same line is
+      3.6-20.4 dB on CWRU: a rig's comb modulates its envelope at the hypothesised firing rate.)
+  (g) The rigs' lines scatter in amplitude 6.9-28.4 % (CWRU 24-28 %, and 23-26 % with its mains lines
+      removed: not their beating), the synthetic engines' 0-2.3 % (pure cosines; calibrate idle 4
+      9.1 %: its speed wander moves the lines within a band centred on the median speed); the 2 s idle
+      clips are too short to measure it (1 s after the trims: 0.0 %).  The wrong way round for an engine
+      cue, and not combustion scatter.
+  Every synthetic engine is still exactly steady (wander <= 6.4e-5; one random_case 1 window reads 1.3e-4,
+  the measurement's own scatter, above the idle clip train_1's 1.1e-4), with identical
+  cylinders (EngineNoise tabulates one cycle; engine_signal's lines are pure cosines): the physical marks
+  of a combustion engine (speed wander, cycle-to-cycle scatter, cylinder imbalance) cannot be adopted as a
+  reliability cue before the synthetic engines carry them.
 """
 
 from __future__ import annotations
@@ -59,6 +88,7 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 REAL = REPO.parent / "shared" / "data" / "real"
+ENV_BANDS = ((1000.0, 2000.0), (2000.0, 4000.0))  # bands of the envelope-line column (f) [Hz]
 
 
 def _low(x, fs):
@@ -106,6 +136,17 @@ def synthetic_files():
     for s in (1, 2):
         x, fs, *_ = C.negative_case(s, kind="motor", duration_s=8.0)
         out.append((f"calibrate motor {s}", x, fs))
+    from rattlediag.config import EngineConfig
+    from rattlediag.synthesis.engine_noise import engine_noise
+    from rattlediag.testing.synth import random_case
+
+    out.append(("render EngineNoise 800 (model)",
+                engine_noise(speed_rpm=800.0, fs=16000.0, duration_s=8.0, engine=EngineConfig(), seed=3), 16000.0))
+    out.append(("legacy masker 800", engine_noise(speed_rpm=800.0, fs=16000.0, duration_s=8.0, level_dBA=70.0, seed=3),
+                16000.0))
+    for s in range(4):
+        c = random_case(s, rattle=False)
+        out.append((f"random_case {s} (no rattle)", c.p, c.fs))
     return out
 
 
@@ -238,6 +279,93 @@ def order_structure(xs, fs, times, rpm, f_hi, per_rev=64):
     return fire, other
 
 
+def remove_lines(x, fs, *, win_s=0.5, over=10.0):
+    """The signal with its spectral lines taken down to the local floor, and the share of power removed.
+
+    STFT of ``win_s`` frames (75 % overlap); a bin more than ``over`` times the median of the 31 bins around it
+    (a line) is scaled to that median, phase kept; inverse STFT.  What is left is the continuous
+    (random) part: a deterministic comb (shaft and mesh harmonics, an engine's order lines) is gone, combustion
+    noise bursts (a random carrier) stay.  A comb denser than the median's span (about 60 Hz at 0.5 s) is kept."""
+    from scipy.ndimage import median_filter
+    from scipy.signal import istft, stft
+
+    n = max(64, int(win_s * fs))
+    _, _, Z = stft(x, fs, nperseg=n, noverlap=3 * n // 4)
+    P = np.abs(Z) ** 2
+    med = median_filter(P, size=(31, 1), mode="nearest")
+    line = P > over * med
+    Z = np.where(line, Z * np.sqrt(med / np.maximum(P, 1e-300)), Z)
+    _, y = istft(Z, fs, nperseg=n, noverlap=3 * n // 4)
+    return y[: x.size], float(P[line].sum() / P.sum())
+
+
+def envelope_line_db(x, fs, times, rpm, band, *, cylinders=4, frame_s=1.0):
+    """Line at the firing frequency in the envelope spectrum of a band [dB over its +-30 % neighbourhood].
+
+    The band (``band`` [Hz], at the file's own rate) is rectified, decimated to about 2 kHz and cut into
+    ``frame_s`` frames; per frame the highest bin within +-2 % (at least +-1.5 bins of 1/(4 frame_s)) of the
+    track's firing frequency is compared with the median of the bins within +-30 % of it; the median over frames.
+    Frame by frame, so that a track error of a few per cent does not smear it (a fold over the whole record
+    does).  None when the band does not fit under 0.45 fs."""
+    from scipy.signal import butter, resample_poly, sosfiltfilt
+
+    lo, hi = band
+    if hi > 0.45 * fs:
+        return None
+    e = np.abs(sosfiltfilt(butter(4, [lo, hi], btype="band", fs=fs, output="sos"), x))
+    q = max(1, int(fs // 2000))
+    e = resample_poly(e, 1, q) if q > 1 else e
+    fe = fs / q
+    n = int(frame_s * fe)
+    f = np.fft.rfftfreq(4 * n, 1 / fe)
+    out = []
+    for a in range(0, e.size - n + 1, n // 2):
+        seg = (e[a : a + n] - e[a : a + n].mean()) * np.hanning(n)
+        P = np.abs(np.fft.rfft(seg, 4 * n)) ** 2
+        ff = float(np.interp((a + n / 2) / fe, times, rpm)) / 60.0 * cylinders / 2
+        m = np.abs(f - ff) < max(0.02 * ff, 1.5 / frame_s)
+        nb = (np.abs(f - ff) < 0.3 * ff) & ~m
+        out.append(10 * np.log10(P[m].max() / np.median(P[nb])))
+    return float(np.median(out)) if out else None
+
+
+def line_am_excess(x, fs, rpm, *, bw_hz=0.7, n_lines=8, min_snr_db=10.0):
+    """Amplitude scatter of the strongest order lines in excess of the additive noise [fraction].
+
+    Each half order of ``rpm`` up to 1 kHz is demodulated and low-passed (``bw_hz``, 0.5 s trimmed at each end);
+    the noise power in that bandwidth is read at +-0.2 orders beside it.  For a steady line plus noise of power
+    s2 the amplitude variance is s2/2; the excess over it, over the mean square amplitude, is the line's own
+    amplitude modulation (an engine's cycle-to-cycle combustion scatter; beating with a near line).  The median over
+    the ``n_lines`` strongest lines > ``min_snr_db``, as an rms fraction; None when no line qualifies."""
+    from scipy.signal import butter, sosfiltfilt
+
+    t = np.arange(x.size) / fs
+    h = float(rpm) / 60.0
+    th = 2 * np.pi * h * t
+    orders = np.arange(1, 49) * 0.5
+    orders = orders[(orders * h * 1.05 < min(0.45 * fs, 1000.0)) & (orders * h > 10.0)]
+    sos = butter(2, min(bw_hz, 0.1 * h), fs=fs, output="sos")
+    trim, step = int(0.5 * fs), max(1, int(fs / 20))
+    if x.size <= 2 * trim + 4 * step:
+        return None
+
+    def base(o):
+        z = x * np.exp(-1j * o * th)
+        return (sosfiltfilt(sos, z.real) + 1j * sosfiltfilt(sos, z.imag))[trim:-trim:step]
+
+    rows = []
+    for o in orders:
+        a = np.abs(base(o))
+        s2 = float(np.mean(np.abs(np.concatenate([base(o + 0.2), base(o - 0.2)])) ** 2))
+        snr = float(np.mean(a * a)) / (s2 + 1e-300)
+        if snr > 10 ** (min_snr_db / 10):
+            rows.append((snr, (float(np.var(a)) - s2 / 2) / float(np.mean(a)) ** 2))
+    if not rows:
+        return None
+    rows.sort(key=lambda v: -v[0])
+    return math.sqrt(max(float(np.median([v[1] for v in rows[:n_lines]])), 0.0))
+
+
 def measure(name, x, fs):
     from rattlediag.analysis.rpm import estimate_rpm
     from rattlediag.analysis.speed import prepare
@@ -258,7 +386,12 @@ def measure(name, x, fs):
         row["width"] = line_width_ratio(xl, fl, med / 60.0, P["f_hi"])
         share, y = mains(xl, fl)
         row["mains"] = (share, float(np.median(estimate_rpm(y, fl).confidence)))
+        row["am"] = line_am_excess(xl, fl, med)
     row["env"] = envelope_periodicity(xl, fl, tr.times_s, tr.rpm)
+    xf = np.asarray(x, dtype=float)
+    y, _ = remove_lines(xf, fs)
+    row["envline"] = [(envelope_line_db(xf, fs, tr.times_s, tr.rpm, b), envelope_line_db(y, fs, tr.times_s, tr.rpm, b))
+                      for b in ENV_BANDS]
     row["orders"] = order_structure(P["xs"], P["fs_s"], tr.times_s, tr.rpm, P["f_hi"])
     return row
 
@@ -272,9 +405,14 @@ def fmt(r):
         s += " | wander -"
     if "width" in r:
         s += f" | width {r['width'][0]:.2f} ({r['width'][1]} lines) | mains {100 * r['mains'][0]:4.1f} % -> conf {r['mains'][1]:.2f}"
+    if "am" in r:
+        s += " | AM " + ("-" if r["am"] is None else f"{100 * r['am']:4.1f} %")
     e, c = r["env"]
     f, o = r["orders"]
-    return s + f" | env periodic {e:.2f} COV {c:.2f} | orders firing {f:4.1f} other {o:4.1f} dB"
+    s += f" | env periodic {e:.2f} COV {c:.2f} | orders firing {f:4.1f} other {o:4.1f} dB"
+    for (lo, hi), (a, b) in zip(ENV_BANDS, r["envline"]):
+        s += f" | env line {lo / 1000:g}-{hi / 1000:g} kHz " + ("-" if a is None else f"{a:4.1f} -> {b:4.1f} dB")
+    return s
 
 
 def main(argv=None) -> int:

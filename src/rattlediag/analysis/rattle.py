@@ -33,7 +33,8 @@ import numpy as np
 __all__ = ["rattle_probability", "RattleInputs", "RattleFeatures", "RattleVerdict", "detect_impacts", "rattle_features", "classify",
            "severity_from_prominence", "unlocked_and_sparse", "non_engine_periodic", "no_rattle_verdict",
            "quadratic_expand", "envelope_line", "impact_periodicity", "FEATURE_NAMES", "impacts", "SpeedFreeEvidence",
-           "own_period_phase", "OwnPeriodPhase", "speed_free_features", "classify_speed_free", "periodicity_p"]
+           "own_period_phase", "OwnPeriodPhase", "speed_free_features", "classify_speed_free", "periodicity_p",
+           "model_inputs", "timing_scatter", "repeating_tick"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -82,7 +83,7 @@ class RattleInputs:
 
 FEATURE_NAMES = (
     "firing_occupancy", "phase_locking_max", "min_subband_excess_dB", "second_subband_excess_dB", "log_band_kurtosis",
-    "peak_prominence_dB", "multi_impact_fraction", "envelope_modulation", "resonances",
+    "peak_prominence_dB", "multi_impact_fraction", "envelope_modulation", "resonances", "timing_scatter",
 )
 """The classifier's inputs (:meth:`RattleFeatures.vector`): a handful of physical features, see
 :class:`RattleFeatures`; a linear logistic model weighs them (``kind`` "linear"; a "quadratic" model, with their
@@ -180,6 +181,14 @@ class RattleFeatures:
         Resonance peaks of the impact band that the detected impacts ring
         (:func:`rattlediag.analysis.breadth.resonance_count`): several housing modes for a tooth impact,
         one narrow resonance for an injector tick or a bearing impulse through one structural mode [-].
+    timing_scatter : float
+        Dimensionless: the impacts' cycle-to-cycle timing scatter in firing periods (:func:`timing_scatter`: the
+        second difference of the instants of one event repeating a whole number of periods apart, free of the
+        speed and of its error; shrunk towards :data:`TIMING_SCATTER_REF` when few triples measure it).  A loose
+        gear's free flight varies from cycle to cycle: neutral rattle scatters by 1-5 % of the period; an
+        injector, valve or combustion tick at a commanded crank angle by 0.1-0.5 %.
+    timing_triples : int
+        Triples of impacts that measured ``timing_scatter`` (count).
     phase_hist_deg : tuple of float
         Bin centres of the firing-cycle phase histogram [deg].
     phase_hist : tuple of int
@@ -220,6 +229,8 @@ class RattleFeatures:
     impact_rate_order: float = 0.0
     second_subband_excess_dB: float = 0.0
     resonances: float = 0.0
+    timing_scatter: float = 0.012  # TIMING_SCATTER_REF: unmeasured (also what features pickled before it read)
+    timing_triples: int = 0
 
     def vector(self) -> np.ndarray:
         """The classifier's input, in the order of :data:`FEATURE_NAMES`."""
@@ -747,6 +758,94 @@ def impact_periodicity(t_s: np.ndarray, *, f_min: float = 5.0, f_max: float = 40
     return (float(f[k]), float(r[k]), f, r) if curve else (float(f[k]), float(r[k]))
 
 
+TIMING_SCATTER_TOLERANCE = 0.12
+"""Two impacts are taken as the same event of periods ``m`` apart when their crank-angle distance is within this of
+``m`` firing periods [firing periods] (:func:`timing_scatter`; a double-sided rattle's other flank, 0.4-0.6 periods
+away, and a bounce, 0.05-0.2, are not)."""
+TIMING_SCATTER_MAX_PERIODS = 4
+"""... and ``m`` is at most this (an impact missing in up to three periods in between) [firing periods]."""
+TIMING_SCATTER_REF = 0.012
+"""Timing scatter at the boundary between a commanded event and a free flight [firing periods]: an injector or valve
+tick repeats within 0.1-0.5 % of the period (0.3-2 crank degrees), a neutral rattle's impacts scatter by 1-5 %
+(docs/physics.md#rattle-features).  :func:`timing_scatter` shrinks its estimate towards it when few triples measure it
+(and returns it when none does), so that an unmeasured scatter is evidence for neither."""
+TIMING_SCATTER_PRIOR_TRIPLES = 2.0
+"""Weight of :data:`TIMING_SCATTER_REF` in the estimate, in triples (:func:`timing_scatter`): the ratio of the
+variances of ``ln s`` from ``n`` triples (about ``1.35 / n``: the median absolute deviation has 37 % efficiency) and
+across sources (about 0.8^2: ``s`` spans 0.3-4 %), as a normal prior on ``ln s`` would weigh it."""
+
+
+def timing_scatter(u: np.ndarray) -> tuple[float, int]:
+    """Cycle-to-cycle timing scatter of repeating impacts, free of the speed: ``(scatter [firing periods], triples)``.
+
+    ``u`` are the impact instants as crank angle in firing periods (increasing).  For each impact ``i`` the next
+    impact ``j`` within :data:`TIMING_SCATTER_TOLERANCE` of a whole number ``m1`` of periods later (the smallest
+    ``m1`` up to :data:`TIMING_SCATTER_MAX_PERIODS`), and from ``j`` the same ``k`` (``m2``), form a triple; its
+    second difference of the instants ``d = (u_k - u_j) / m2 - (u_j - u_i) / m1`` is zero for a strictly periodic
+    event whatever the speed and its error (a constant speed error scales both intervals alike; a speed that changes
+    smoothly cancels to second order), and has the variance ``s^2 (1/m1^2 + 1/m2^2 + (1/m1 + 1/m2)^2)`` for
+    instants that scatter independently by ``s`` around their phase.  ``s`` is estimated robustly (1.4826 times
+    the median of ``|d|`` normalised: ``d`` is centred on zero) and, in logs, shrunk towards :data:`TIMING_SCATTER_REF`
+    with the weight :data:`TIMING_SCATTER_PRIOR_TRIPLES` (none: the reference).
+
+    Physics (docs/physics.md#rattle-features): a loose gear crosses its backlash in a free flight whose duration
+    varies from cycle to cycle, so neutral rattle impacts scatter by a few per cent of the firing period; an injector,
+    valve or combustion tick is one event at a commanded crank angle, repeating within a fraction of a per cent.
+
+    Parameters
+    ----------
+    u : ndarray
+        Impact instants as crank angle in firing periods [firing periods], increasing.
+
+    Returns
+    -------
+    (float, int)
+        The scatter [firing periods] and the number of triples that measured it (count).
+    """
+    u = np.asarray(u, dtype=float)
+    n = 0
+    s = TIMING_SCATTER_REF
+    if u.size >= 3:
+        tol, mmax = TIMING_SCATTER_TOLERANCE, TIMING_SCATTER_MAX_PERIODS
+        nxt = np.full(u.size, -1)
+        gap = np.zeros(u.size)
+        for m in range(mmax, 0, -1):  # the smallest m wins: written last
+            lo = np.searchsorted(u, u + m - tol, side="left")
+            hi = np.searchsorted(u, u + m + tol, side="right")
+            has = hi > lo
+            # the candidate nearest to u + m in the window
+            j0 = np.minimum(lo, u.size - 1)
+            j1 = np.clip(hi - 1, 0, u.size - 1)
+            pick = np.where(np.abs(u[j0] - u - m) <= np.abs(u[j1] - u - m), j0, j1)
+            nxt = np.where(has, pick, nxt)
+            gap = np.where(has, m, gap)
+        i = np.flatnonzero(nxt >= 0)
+        j = nxt[i]
+        ok = nxt[j] >= 0
+        i, j = i[ok], j[ok]
+        k = nxt[j]
+        m1, m2 = gap[i], gap[j]
+        d = ((u[k] - u[j]) / m2 - (u[j] - u[i]) / m1) / np.sqrt(1 / m1 ** 2 + 1 / m2 ** 2 + (1 / m1 + 1 / m2) ** 2)
+        n = int(d.size)
+        if n:
+            s_hat = max(1.4826 * float(np.median(np.abs(d))), 1e-5)  # d is centred on 0 for any periodic event
+            w = TIMING_SCATTER_PRIOR_TRIPLES
+            s = math.exp((n * math.log(s_hat) + w * math.log(TIMING_SCATTER_REF)) / (n + w))
+    return float(s), n
+
+
+def _peak_positions(env: np.ndarray, pk: np.ndarray) -> np.ndarray:
+    """The envelope peaks at ``pk`` refined to a fraction of a sample (vertex of the parabola through the log envelope
+    at the peak and its neighbours) [samples]."""
+    if pk.size == 0:
+        return np.zeros(0)
+    i = np.clip(pk, 1, env.size - 2)
+    y0, y1, y2 = (np.log(np.maximum(np.asarray(env[q], dtype=float), 1e-30)) for q in (i - 1, i, i + 1))
+    den = y0 - 2 * y1 + y2
+    safe = np.where(den < -1e-12, den, -1.0)
+    return i + np.where(den < -1e-12, np.clip(0.5 * (y0 - y2) / safe, -0.5, 0.5), 0.0)
+
+
 def _resonances(inp: RattleInputs, pk: np.ndarray, floor: float) -> int:
     """Resonances the impacts at ``pk`` ring (:mod:`rattlediag.analysis.breadth`), against background windows:
     the windows whose whole envelope stays within 6 dB of ``floor`` (its IMPACT_FLOOR_PERCENTILE percentile),
@@ -840,6 +939,13 @@ def rattle_features(
     occupancy = float(per.size / max(math.floor(n_fire), 1))
     multi = float(np.mean(counts >= 2)) if counts.size else 0.0
     amp_sd = float(np.std(np.log(np.maximum(env[pk].astype(float), 1e-30)))) if pk.size >= 3 else 0.0
+    if pk.size >= 3 and env.size >= 2:  # the impacts' instants as crank angle [firing periods], between samples
+        pos = _peak_positions(env, pk)
+        i0 = np.clip(np.floor(pos).astype(int), 0, env.size - 2)
+        th0, th1 = np.asarray(theta_env[i0], dtype=float), np.asarray(theta_env[i0 + 1], dtype=float)
+        t_scatter, n_triples = timing_scatter(fo * (th0 + (pos - i0) * (th1 - th0)) / (2 * math.pi))
+    else:
+        t_scatter, n_triples = timing_scatter(np.zeros(0))
     cyc_len = 2 * math.pi * (strokes / 2.0)  # one engine cycle [rad]
     cyc_lock = chunked_locking(2 * math.pi * np.mod(theta_env[pk], cyc_len) / cyc_len, chunk)[0] if pk.size else 0.0
     rpm_med = float(np.median(rpm_env)) if np.size(rpm_env) else 0.0
@@ -879,6 +985,8 @@ def rattle_features(
         impact_rate_locking=r_imp,
         impact_rate_order=f_imp / (rpm_med / 60.0) if rpm_med > 0 else 0.0,
         resonances=float(rings),
+        timing_scatter=float(t_scatter),
+        timing_triples=int(n_triples),
     )
 
 
@@ -1250,6 +1358,25 @@ def quadratic_expand(X: np.ndarray, mu0, sd0) -> np.ndarray:
     return np.hstack([Z] + [(Z[:, i] * Z[:, j])[:, None] for i in range(n) for j in range(i, n)])
 
 
+def model_inputs(feat: "RattleFeatures", model: dict) -> np.ndarray:
+    """The inputs ``model`` was fitted on, from ``feat``: the features it names (``features``), else the first of
+    :data:`FEATURE_NAMES`, as many as it has weights (features are appended to :data:`FEATURE_NAMES`, never
+    reordered, so a model fitted before a feature was added keeps reading its own inputs).
+
+    Parameters
+    ----------
+    feat : RattleFeatures
+        Features from :func:`rattle_features`.
+    model : dict
+        Logistic model (:func:`rattle_probability`).
+    """
+    names = model.get("features")
+    if names is None:
+        n = len(model["mu0"] if model.get("kind") == "quadratic" else model["coef"])
+        names = FEATURE_NAMES[:n]
+    return np.array([getattr(feat, k) for k in names], dtype=float)
+
+
 def rattle_probability(feat: "RattleFeatures", *, model: dict | None = None) -> float:
     """Model probability of rattle 0..1 for one feature set.
 
@@ -1266,7 +1393,7 @@ def rattle_probability(feat: "RattleFeatures", *, model: dict | None = None) -> 
         Probability of rattle [-], 0..1.
     """
     m = model or _model()
-    x = feat.vector()[None, :]
+    x = model_inputs(feat, m)[None, :]
     if "lo" in m:  # the range the model was fitted on (rattlediag.testing.training.fit_linear, fit_quadratic)
         x = np.clip(x, np.asarray(m["lo"]), np.asarray(m["hi"]))
     if m.get("kind") == "quadratic":
@@ -1443,7 +1570,60 @@ def non_engine_periodic(feat: RattleFeatures) -> bool:
     return not any(abs(k - m) <= 0.05 * m for m in (0.5, 1.0, 2.0))
 
 
-CALIBRATED_RULES = ("no_impacts", "sparse", "periodic_non_engine")
+TICK_MAX_SCATTER = 0.010
+"""A tick repeats in crank angle within this [firing periods] (:func:`repeating_tick`): an injector, valve or
+combustion tick is one event at a commanded crank angle (0.1-0.5 % of the period), measured with the envelope peak's
+own timing noise on top (one-resonance tick trains over real idle recordings at 0-9 dB band SNR,
+benchmarks/eval_verdict_real.py cases of seeds 500000+: 0.8-1.1 %, quartiles, where 20 triples or more measure it;
+0.2-0.4 % at 25-40 dB, tests/test_timing_scatter.py), a neutral rattle's free flight scatters its impacts by
+1-5 % (measured 1.9-4.0 %, quartiles, on the same cases)."""
+TICK_MIN_TRIPLES = 20
+"""... measured on at least this many triples of impacts (count; the scatter's relative standard error is then
+about a quarter) ..."""
+TICK_MAX_RESONANCES = 2
+"""... through at most this many resonance peaks (count: one narrow line; its skirts or a background line can add
+one; a tooth impact rings several housing modes, docs/physics.md#rattle-features) ..."""
+TICK_MAX_MULTI = 0.05
+"""... and at most this fraction of the occupied firing periods holding two impacts or more (one event per
+firing; double-sided rattle and bounces hold two or more)."""
+TICK_PROB_CAP = 0.2
+"""Probability cap for a repeating tick (:func:`repeating_tick`)."""
+
+
+def repeating_tick(feat: RattleFeatures) -> bool:
+    """One impulse per firing period at a commanded crank angle through one narrow resonance: a tick, not rattle.
+
+    Neutral gear rattle is broadband impacts whose free flight scatters them in crank angle from cycle to cycle,
+    ringing several housing resonances, often two or more per firing period; an injector, valve or combustion tick
+    is one event per firing at a fixed phase through one narrow resonance, repeating within a fraction of a per
+    cent (docs/physics.md#rattle-features).  True when all of these hold: the timing scatter
+    (:func:`timing_scatter`) measured on at least :data:`TICK_MIN_TRIPLES` triples is at most
+    :data:`TICK_MAX_SCATTER`, the impacts ring at most :data:`TICK_MAX_RESONANCES` resonances, and at most
+    :data:`TICK_MAX_MULTI` of the occupied periods hold two impacts or more.  Each cue alone also fits some rattle:
+    a stage path leaves one or two resonances, and the project's impact model on a perfectly periodic engine repeats
+    in a period-1 regime (its timing scatter 0.1-0.6 %), but rings several modes.
+
+    Parameters
+    ----------
+    feat : RattleFeatures
+        Features from :func:`rattle_features`.
+
+    Returns
+    -------
+    bool
+    """
+    return (feat.timing_triples >= TICK_MIN_TRIPLES and feat.timing_scatter <= TICK_MAX_SCATTER
+            and feat.resonances <= TICK_MAX_RESONANCES and feat.multi_impact_fraction <= TICK_MAX_MULTI)
+
+
+def _tick_note(feat: RattleFeatures) -> str:
+    return (f"one impulse per firing period ({feat.n_impacts} impacts) repeating within "
+            f"{100 * feat.timing_scatter:.2g} % of the period ({feat.timing_triples} triples) through {feat.resonances:.0f} resonance(s): an injector, "
+            f"valve or combustion tick at a commanded crank angle, not neutral gear rattle (whose free flight scatters "
+            f"the impacts and rings several housing modes)")
+
+
+CALIBRATED_RULES = ("no_impacts", "sparse", "periodic_non_engine", "tick")
 """Rules whose probability is the rate of rattle among the training cases they decide (:func:`rule_probability`)."""
 
 
@@ -1550,6 +1730,8 @@ def classify(feat: RattleFeatures, *, model: dict | None = None, speed_reliable:
       impacts a warning says so, so that "detected" never stands beside "not locked";
     - impacts periodic at a rate that is not an engine order, more periodic than locked to the
       firing: impulses of another rotating part (bearing defect frequencies);
+    - one impulse per firing period repeating at a commanded crank angle through one narrow resonance
+      (:func:`repeating_tick`): an injector, valve or combustion tick ("tick");
     - one impulse per firing period on an estimated speed above ``TICK_TRAIN_MIN_RPM``: the
       estimate may be the impulses' own rate.
     """
@@ -1603,6 +1785,11 @@ def classify(feat: RattleFeatures, *, model: dict | None = None, speed_reliable:
             f"the impulses repeat at {feat.impact_rate_Hz:.1f} Hz (periodicity {feat.impact_rate_locking:.2f}), order "
             f"{feat.impact_rate_order:.2f} of the engine speed, not an engine order: another rotating part (bearing "
             f"defect frequency), not gear rattle")
+    if speed_reliable and feat.n_impacts >= 3 and repeating_tick(feat):
+        prob = min(prob, TICK_PROB_CAP)
+        if reason == "model":
+            reason = "tick"
+        notes.append(_tick_note(feat))
     if (speed_reliable and estimated_rpm is not None and estimated_rpm > TICK_TRAIN_MIN_RPM and feat.n_impacts >= 3
             and feat.multi_impact_fraction < TICK_TRAIN_MAX_MULTI and prob > TICK_TRAIN_PROB_CAP):
         prob = TICK_TRAIN_PROB_CAP
@@ -1662,7 +1849,9 @@ def classify_speed_free(feat: RattleFeatures, evidence: SpeedFreeEvidence, *,
       once per revolution: alternate firings differ), is not an idle speed
       (:data:`NEUTRAL_RATTLE_RPM`): a bearing defect, a mesh or a shaft (faster), a valve train or a
       once-per-cycle tick (slower): "periodic_non_engine";
-    - impacts in fewer than ``SPARSE_OCCUPANCY`` of the periods: "sparse".
+    - impacts in fewer than ``SPARSE_OCCUPANCY`` of the periods: "sparse";
+    - one impulse per period repeating within a fraction of a per cent through one narrow resonance
+      (:func:`repeating_tick`): "tick".
 
     What remains is weighed by the speed-free model (``reason`` "speed_free").  ``locked`` stays
     None: the lock to the firing needs the firing, and a train's lock to its own period is not it.
@@ -1699,6 +1888,9 @@ def classify_speed_free(feat: RattleFeatures, evidence: SpeedFreeEvidence, *,
         prob, reason = min(prob, SPARSE_PROB_CAP), "sparse"
         notes[0] += (f": impacts in {100 * feat.firing_occupancy:.0f} % of the periods of their own periodicity "
                      f"({fo_txt}): sparse impulsive events, not neutral gear rattle")
+    elif repeating_tick(feat):
+        prob, reason = min(prob, TICK_PROB_CAP), "tick"
+        notes[0] += f": {_tick_note(feat)} (periods of their own periodicity, {fo_txt})"
     else:
         notes[0] += (f": {feat.n_impacts} impacts ({feat.impacts_per_s:.3g} per s) with their own periodicity "
                      f"{fo_txt} (a firing period candidate: {evidence.firing_rpm:.0f} rpm for the engine layout, or "

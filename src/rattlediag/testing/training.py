@@ -235,7 +235,16 @@ def fit_quadratic(X: np.ndarray, y: np.ndarray, *, l2: float = L2, balanced: boo
     m["kind"] = "quadratic"
     m["lo"] = lo.round(6).tolist()
     m["hi"] = hi.round(6).tolist()
+    m.update(_feature_names(X.shape[1]))
     return m
+
+
+def _feature_names(n: int) -> dict:
+    """``{"features": FEATURE_NAMES}`` when a fit has one column per feature (the model then says what it reads:
+    :func:`rattlediag.analysis.rattle.model_inputs`), else nothing."""
+    from ..analysis.rattle import FEATURE_NAMES
+
+    return {"features": list(FEATURE_NAMES)} if n == len(FEATURE_NAMES) else {}
 
 
 MODEL_KIND = "linear"
@@ -249,10 +258,13 @@ model is monotone in every feature, so evidence beyond the training cases' range
 
 
 EVIDENCE_FEATURES = ("firing_occupancy", "phase_locking_max", "min_subband_excess_dB", "peak_prominence_dB",
-                     "multi_impact_fraction", "envelope_modulation", "resonances")
+                     "multi_impact_fraction", "envelope_modulation", "resonances", "timing_scatter")
 """Features that are evidence FOR rattle whatever else holds (docs/physics.md#rattle-features): impacts in more of the
 firing periods, locked tighter, ringing every sub-band higher over the background, standing out more, more per period,
-modulating the envelope at the firing order more, ringing more housing resonances.  The linear model's weight on each
+modulating the envelope at the firing order more, ringing more housing resonances, scattering more in crank angle from
+cycle to cycle (a free flight, not a tick at a commanded crank angle: every non-rattle source measured sits at or below
+the scatter's boundary; the project's impact model in a periodic regime sits below it too, and its rattle rests on the
+other evidence).  The linear model's weight on each
 is held >= 0 (:func:`fit_linear`): unconstrained, the session-5 training mixture gave the sub-band rise and the
 prominence negative weights (loud synthetic ticks among the negatives), and a clean single-sided rattle through three
 modes, 97 of 105 impacts found at R = 1.0, p = 0.50.  The sub-band spread (second strongest sub-band's rise) and the
@@ -287,7 +299,7 @@ def fit_linear(X: np.ndarray, y: np.ndarray, *, l2: float = L2, balanced: bool =
                  options={"maxiter": 2000, "gtol": 1e-9}).x
     return {"mu": mu.round(6).tolist(), "sd": sd.round(6).tolist(), "coef": w[1:].round(6).tolist(),
             "intercept": round(float(w[0]), 6), "kind": "linear", "lo": lo.round(6).tolist(),
-            "hi": hi.round(6).tolist()}
+            "hi": hi.round(6).tolist(), **_feature_names(X.shape[1])}
 
 
 def _fit(X, y, l2):

@@ -177,3 +177,32 @@ def test_only_a_repeating_one_line_train_is_called_a_tick(modes, jit, expect_tic
         assert any("tick" in n for n in v.notes)
     else:
         assert v.reason != "tick" and not any("commanded crank angle" in n for n in v.notes)
+
+
+def test_an_unlocked_tick_train_is_not_locked_and_no_tick():
+    # a speed 2 % off smears the crank-angle phases (not locked) but leaves the second difference small: the verdict
+    # says what contradicts rattle on that speed (here the impulses repeat at 0.98 of the firing order: not an engine
+    # order) and does not also call it a tick at a commanded crank angle
+    x = _train_case(ONE_LINE, 0.002, 0.03, 35.0, 5)
+    r = analyze_array(x, FS, speed=SpeedSource(rpm=RPM * 1.02), with_orders=False)
+    f, v = r.features, r.verdict
+    assert f.n_impacts > 0.8 * DUR * F_FIRE and v.locked is False  # precondition: found, not locked
+    assert v.reason in ("not_locked", "periodic_non_engine") and not v.detected
+    assert R.repeating_tick(f) and not any("commanded crank angle" in n for n in v.notes)
+
+
+def test_rule_rates_need_enough_cases():
+    # Laplace's (k + 1) / (n + 2) is 1/2 for a rule that decided nothing: such a rule gets no rate (its cap applies)
+    from types import SimpleNamespace
+
+    from rattlediag.testing.training import RULE_RATE_MIN_CASES, rule_rates
+
+    n = RULE_RATE_MIN_CASES
+    verdicts = [SimpleNamespace(reason="sparse")] * n + [SimpleNamespace(reason="tick")] * (n - 1)
+    y = [True] + [False] * (n - 1) + [False] * (n - 1)
+    rates = rule_rates(y, verdicts)
+    assert rates["sparse"] == pytest.approx(round(2 / (n + 2), 3))
+    assert "tick" not in rates and "no_impacts" not in rates
+    # the verdict keeps the rule's cap instead of a rate of 1/2 from no evidence
+    assert R.rule_probability("tick", R.TICK_PROB_CAP, rates) == R.TICK_PROB_CAP
+    assert R.rule_probability("sparse", R.SPARSE_PROB_CAP, rates) == rates["sparse"]

@@ -1430,8 +1430,9 @@ class RattleVerdict:
     reason : str
         What decided: "model" (the classifier on the speed), "speed_free" (the classifier on the
         impulses' own periodicity, the speed being unreliable), "no_impacts", "sparse", "not_locked",
-        "periodic_non_engine" (bearing-like), "speed_unreliable" (no speed and no speed-free evidence:
-        rattle unknown), "silence".
+        "periodic_non_engine" (bearing-like), "tick" (one impulse per firing period at a commanded crank angle
+        through one narrow resonance: an injector, valve or combustion tick, :func:`repeating_tick`),
+        "speed_unreliable" (no speed and no speed-free evidence: rattle unknown), "silence".
     model_probability : float or None
         The classifier's own probability before the rules [-].
     notes : tuple of str
@@ -1785,7 +1786,9 @@ def classify(feat: RattleFeatures, *, model: dict | None = None, speed_reliable:
             f"the impulses repeat at {feat.impact_rate_Hz:.1f} Hz (periodicity {feat.impact_rate_locking:.2f}), order "
             f"{feat.impact_rate_order:.2f} of the engine speed, not an engine order: another rotating part (bearing "
             f"defect frequency), not gear rattle")
-    if speed_reliable and feat.n_impacts >= 3 and repeating_tick(feat):
+    # a tick is judged on impacts locked to the firing only: unlocked ones are "not_locked" already, and a tick note
+    # beside "not locked to the firing" would contradict it (a speed error smears the phases, not the scatter)
+    if speed_reliable and locked is True and feat.n_impacts >= 3 and repeating_tick(feat):
         prob = min(prob, TICK_PROB_CAP)
         if reason == "model":
             reason = "tick"

@@ -324,17 +324,32 @@ def write_model_module(model: dict, path, model_speed_free: dict | None = None, 
     Path(path).write_text(text, encoding="utf-8")
 
 
+RULE_RATE_MIN_CASES = 10
+"""A calibrated rule gets a rate only when it decides at least this many training cases; below, its cap applies
+(Laplace's ``(k + 1) / (n + 2)`` is 1/2 with no case: a rule that met no case would state "rattle, 0.5")."""
+
+
 def rule_rates(y, verdicts) -> dict:
     """Rate of rattle among the cases each calibrated rule decides (:data:`rattlediag.analysis.rattle.CALIBRATED_RULES`):
-    ``(k + 1) / (n + 2)`` for k rattle cases of n (Laplace's rule: 1/2 without cases), rounded to 3 digits."""
+    ``(k + 1) / (n + 2)`` for k rattle cases of n (Laplace's rule), rounded to 3 digits; rules that decide fewer than
+    :data:`RULE_RATE_MIN_CASES` cases are left out (their caps apply)."""
     from ..analysis.rattle import CALIBRATED_RULES
 
     y = np.asarray(y, dtype=bool)
     out = {}
     for r in CALIBRATED_RULES:
-        k = np.array([v.reason == r for v in verdicts])
-        out[r] = round(float((np.sum(y[k]) + 1) / (np.sum(k) + 2)), 3)
+        k = np.array([v.reason == r for v in verdicts], dtype=bool)
+        if int(np.sum(k)) >= RULE_RATE_MIN_CASES:
+            out[r] = round(float((np.sum(y[k]) + 1) / (np.sum(k) + 2)), 3)
     return out
+
+
+def _check_fresh(feats, what: str) -> None:
+    """Refuse pickled features computed before a feature existed (its default would read as a measurement)."""
+    stale = [f for f in feats if "timing_triples" not in vars(f)]
+    if stale:
+        raise SystemExit(f"error: {what} holds {len(stale)} cases computed before timing_scatter existed; "
+                         "recompute the features (a new --cache file)")
 
 
 # --------------------------------------------------------------------------- #
@@ -671,6 +686,7 @@ def main(argv=None) -> None:  # pragma: no cover - offline tool
     if a.train_cache:
         with open(a.train_cache, "rb") as fh:
             X, y, g, rel, feats = pickle.load(fh)[0]
+        _check_fresh(feats, a.train_cache)
         Xt, yt, gt, relt, featst = dataset(TEST_SEEDS[: a.test], n_jobs=a.jobs)
         if a.cache:
             with open(a.cache, "wb") as fh:
@@ -678,6 +694,7 @@ def main(argv=None) -> None:  # pragma: no cover - offline tool
     elif a.cache and Path(a.cache).exists():
         with open(a.cache, "rb") as fh:
             (X, y, g, rel, feats), (Xt, yt, gt, relt, featst) = pickle.load(fh)
+        _check_fresh(feats + featst, a.cache)
     else:
         srcs = tuple(a.sources.split(","))
         X, y, g, rel, feats = dataset(TRAIN_SEEDS[: a.train], sources=srcs, n_jobs=a.jobs)
@@ -685,6 +702,7 @@ def main(argv=None) -> None:  # pragma: no cover - offline tool
         if a.merge:
             with open(a.merge, "rb") as fh:
                 old = pickle.load(fh)
+            _check_fresh(old[0][4] + old[1][4], a.merge)
 
             def _src(grp):
                 return "real" if grp in REAL_GROUPS else ("negative" if grp.startswith("neg_") else grp)

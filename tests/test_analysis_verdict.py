@@ -268,13 +268,17 @@ def test_rule_verdicts_state_the_training_rate_of_rattle():
     from rattlediag.analysis.rattle import CALIBRATED_RULES, rule_probability
     from rattlediag.testing.training import rule_rates
 
-    y = [True, False, False, False, True, False]
-    v = [SimpleNamespace(reason=r) for r in ("sparse", "sparse", "sparse", "no_impacts", "model", "not_locked")]
+    from rattlediag.testing.training import RULE_RATE_MIN_CASES
+
+    m = RULE_RATE_MIN_CASES  # each case below m times: every rule that decides cases decides enough of them
+    y = [True, False, False, False, True, False] * m
+    v = [SimpleNamespace(reason=r) for r in ("sparse", "sparse", "sparse", "no_impacts", "model", "not_locked")] * m
     rates = rule_rates(y, v)
-    assert rates["sparse"] == pytest.approx((1 + 1) / (3 + 2), abs=1e-3)  # Laplace: (k + 1) / (n + 2)
-    assert rates["no_impacts"] == pytest.approx(1 / 3, abs=1e-3)
-    assert rates["periodic_non_engine"] == pytest.approx(0.5)  # no case: 1/2
-    assert rule_probability("sparse", 0.1, rates) == pytest.approx(0.4)
+    assert rates["sparse"] == pytest.approx((m + 1) / (3 * m + 2), abs=1e-3)  # Laplace: (k + 1) / (n + 2)
+    assert rates["no_impacts"] == pytest.approx(1 / (m + 2), abs=1e-3)
+    assert "periodic_non_engine" not in rates  # no case: no rate (Laplace's 1/2 from nothing), the cap applies
+    assert rule_probability("sparse", 0.1, rates) == pytest.approx((m + 1) / (3 * m + 2), abs=1e-3)
+    assert rule_probability("periodic_non_engine", 0.3, rates) == 0.3
     assert rule_probability("not_locked", 0.3, rates) == 0.3  # a contradiction with rattle keeps its cap
     assert rule_probability("model", 0.8, rates) == 0.8
     assert rule_probability("sparse", 0.1, {}) == 0.1  # nothing shipped: the cap

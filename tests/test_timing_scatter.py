@@ -206,3 +206,33 @@ def test_rule_rates_need_enough_cases():
     # the verdict keeps the rule's cap instead of a rate of 1/2 from no evidence
     assert R.rule_probability("tick", R.TICK_PROB_CAP, rates) == R.TICK_PROB_CAP
     assert R.rule_probability("sparse", R.SPARSE_PROB_CAP, rates) == rates["sparse"]
+
+
+def _tick_features(**kw):
+    """A locked, one-line, strictly repeating train of impulses, one per firing period (the rule's every condition)."""
+    import dataclasses
+
+    special = {"phase_hist_deg": (), "phase_hist": (), "sides": "single"}
+    base = {f.name: special.get(f.name, 0.5) for f in dataclasses.fields(R.RattleFeatures)
+            if f.default is dataclasses.MISSING}
+    base.update(n_impacts=200, impacts_per_s=25.0, firing_occupancy=0.95, phase_locking_max=0.99,
+                phase_locking_p=1e-30, multi_impact_fraction=0.0)
+    f = R.RattleFeatures(**base)
+    return dataclasses.replace(f, **{"timing_scatter": 0.002, "timing_triples": 150, "resonances": 1.0, **kw})
+
+
+def test_the_tick_rule_decides_only_what_the_earlier_rules_leave():
+    # the rule names a tick only where the classifier would have decided; the rules before it (sparse impulses, not
+    # locked, speed unknown) keep their reasons, and at its limits (19 triples, 6 % double periods, three resonances)
+    # it does not fire
+    v = R.classify(_tick_features(), speed_reliable=True, estimated_rpm=800.0)
+    assert v.reason == "tick" and not v.detected and v.probability <= R.TICK_PROB_CAP
+    assert R.classify(_tick_features(firing_occupancy=0.05), speed_reliable=True).reason == "sparse"
+    assert R.classify(_tick_features(impacts_per_s=1.0), speed_reliable=True).reason == "sparse"
+    unlocked = R.classify(_tick_features(phase_locking_p=0.5, phase_locking_max=0.05), speed_reliable=True)
+    assert unlocked.reason == "not_locked" and not any("commanded crank angle" in n for n in unlocked.notes)
+    assert R.classify(_tick_features(), speed_reliable=False).reason != "tick"
+    for edge in ({"timing_triples": R.TICK_MIN_TRIPLES - 1}, {"multi_impact_fraction": R.TICK_MAX_MULTI + 0.01},
+                 {"resonances": float(R.TICK_MAX_RESONANCES + 1)}, {"timing_scatter": R.TICK_MAX_SCATTER * 1.2}):
+        assert not R.repeating_tick(_tick_features(**edge)), edge
+    assert R.repeating_tick(_tick_features(timing_triples=R.TICK_MIN_TRIPLES))

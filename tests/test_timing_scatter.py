@@ -236,3 +236,19 @@ def test_the_tick_rule_decides_only_what_the_earlier_rules_leave():
                  {"resonances": float(R.TICK_MAX_RESONANCES + 1)}, {"timing_scatter": R.TICK_MAX_SCATTER * 1.2}):
         assert not R.repeating_tick(_tick_features(**edge)), edge
     assert R.repeating_tick(_tick_features(timing_triples=R.TICK_MIN_TRIPLES))
+
+
+def test_without_a_reliable_speed_a_periodic_tick_train_is_a_tick():
+    # the speed-free verdict (the impulses' own period, an idle-like firing rate): a one-line train repeating at a
+    # commanded crank angle is a tick there too, after the rules that come first (sparse, no periodicity)
+    ev = R.SpeedFreeEvidence(rate_Hz=26.7, periodicity=0.99, firing_rpm=800.0, p_value=1e-30, periodic=True,
+                             plausible_engine=True)
+    v = R.classify_speed_free(_tick_features(), ev)
+    assert v.reason == "tick" and not v.detected and v.probability <= R.TICK_PROB_CAP
+    assert R.classify_speed_free(_tick_features(impacts_per_s=1.0), ev).reason == "sparse"
+    import dataclasses
+
+    aperiodic = dataclasses.replace(ev, periodic=False)
+    assert R.classify_speed_free(_tick_features(), aperiodic).reason == "speed_unreliable"
+    rattle = R.classify_speed_free(_tick_features(timing_scatter=0.03, resonances=4.0), ev)
+    assert rattle.reason != "tick"

@@ -150,8 +150,10 @@ def synthetic_files():
     return out
 
 
-def coherent_wander(x, fs, rpm, *, n_lines=8, bw_hz=1.5, min_snr_db=6.0):
-    """Relative speed wander common to the order lines of one window (see the module docstring)."""
+def _order_baseband(x, fs, rpm, *, bw_hz, bw_max_orders, trim_s):
+    """The half orders of ``rpm`` between 10 Hz and 1 kHz (below 0.45 fs), and a demodulator ``base(o)``: order ``o``
+    shifted to 0 Hz, low-passed (2nd order, ``min(bw_hz, bw_max_orders * f_rot)``, zero phase), ``trim_s`` dropped at
+    each end, at about 20 Hz; with the kept times ``t``."""
     from scipy.signal import butter, sosfiltfilt
 
     t = np.arange(x.size) / fs
@@ -159,13 +161,20 @@ def coherent_wander(x, fs, rpm, *, n_lines=8, bw_hz=1.5, min_snr_db=6.0):
     theta = 2 * np.pi * h * t
     orders = np.arange(1, 49) * 0.5
     orders = orders[(orders * h * 1.05 < min(0.45 * fs, 1000.0)) & (orders * h > 10.0)]
-    sos = butter(2, min(bw_hz, 0.2 * h), fs=fs, output="sos")
-    trim, step = int(0.3 * fs), max(1, int(fs / 20))
+    sos = butter(2, min(bw_hz, bw_max_orders * h), fs=fs, output="sos")
+    trim, step = int(trim_s * fs), max(1, int(fs / 20))
 
     def base(o):
         z = x * np.exp(-1j * o * theta)
         return (sosfiltfilt(sos, z.real) + 1j * sosfiltfilt(sos, z.imag))[trim:-trim:step]
 
+    return orders, base, t[trim:-trim:step]
+
+
+def coherent_wander(x, fs, rpm, *, n_lines=8, bw_hz=1.5, min_snr_db=6.0):
+    """Relative speed wander common to the order lines of one window (see the module docstring)."""
+    h = float(rpm) / 60.0
+    orders, base, tt = _order_baseband(x, fs, rpm, bw_hz=bw_hz, bw_max_orders=0.2, trim_s=0.3)
     lines = []
     for o in orders:
         zb, zn = base(o), base(o + 0.25)
@@ -175,7 +184,6 @@ def coherent_wander(x, fs, rpm, *, n_lines=8, bw_hz=1.5, min_snr_db=6.0):
     lines = [v for v in lines if v[0] > 10 ** (min_snr_db / 10)][:n_lines]
     if len(lines) < 2:
         return None
-    tt = t[trim:-trim:step]
     R, W = [], []
     for snr, o, zb in lines:
         ph = np.unwrap(np.angle(zb)) / o
@@ -337,22 +345,9 @@ def line_am_excess(x, fs, rpm, *, bw_hz=0.7, n_lines=8, min_snr_db=10.0):
     s2 the amplitude variance is s2/2; the excess over it, over the mean square amplitude, is the line's own
     amplitude modulation (an engine's cycle-to-cycle combustion scatter; beating with a near line).  The median over
     the ``n_lines`` strongest lines > ``min_snr_db``, as an rms fraction; None when no line qualifies."""
-    from scipy.signal import butter, sosfiltfilt
-
-    t = np.arange(x.size) / fs
-    h = float(rpm) / 60.0
-    th = 2 * np.pi * h * t
-    orders = np.arange(1, 49) * 0.5
-    orders = orders[(orders * h * 1.05 < min(0.45 * fs, 1000.0)) & (orders * h > 10.0)]
-    sos = butter(2, min(bw_hz, 0.1 * h), fs=fs, output="sos")
-    trim, step = int(0.5 * fs), max(1, int(fs / 20))
-    if x.size <= 2 * trim + 4 * step:
+    if x.size <= 2 * int(0.5 * fs) + 4 * max(1, int(fs / 20)):  # nothing left after the trim
         return None
-
-    def base(o):
-        z = x * np.exp(-1j * o * th)
-        return (sosfiltfilt(sos, z.real) + 1j * sosfiltfilt(sos, z.imag))[trim:-trim:step]
-
+    orders, base, _ = _order_baseband(x, fs, rpm, bw_hz=bw_hz, bw_max_orders=0.1, trim_s=0.5)
     rows = []
     for o in orders:
         a = np.abs(base(o))

@@ -422,3 +422,18 @@ def test_isolated_equal_peaks_of_a_periodic_float_signal_are_not_clipping():
     ry = analyze_array(y, fs)
     msg = [w for w in ry.warnings if w.startswith("clipping")]
     assert msg and f"{100 * np.mean(np.abs(y) >= 1.0):.3g}%" in msg[0]
+
+
+def test_parabolic_offset_finds_the_vertex_of_a_sampled_parabola():
+    # y = c - a (x - x0)^2 sampled at -1, 0, 1: the vertex x0 exactly for |x0| <= 1/2; 0 where the samples do not
+    # bend down (flat, or a minimum), and never beyond half a sample
+    from rattlediag.analysis.spectra import parabolic_offset
+
+    x0 = np.linspace(-0.5, 0.5, 11)
+    y = [3.0 - 2.0 * (k - x0) ** 2 for k in (-1, 0, 1)]
+    np.testing.assert_allclose(parabolic_offset(*y), x0, atol=1e-12)
+    assert parabolic_offset(1.0, 1.0, 1.0) == 0.0 and parabolic_offset(2.0, 0.0, 1.0) == 0.0
+    # hardly bent: at the edge without a threshold, not located with one
+    assert parabolic_offset(0.0, 1e-13, 1e-13) == 0.5
+    assert parabolic_offset(0.0, 1e-13, 1e-13, curvature_max=-1e-12) == 0.0
+    assert parabolic_offset(0.0, 1.0, 1.9) == 0.5  # bent down, but its vertex 9.5 samples away: clipped

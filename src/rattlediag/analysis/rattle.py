@@ -30,6 +30,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from .spectra import parabolic_offset
+
 __all__ = ["rattle_probability", "RattleInputs", "RattleFeatures", "RattleVerdict", "detect_impacts", "rattle_features", "classify",
            "severity_from_prominence", "unlocked_and_sparse", "non_engine_periodic", "no_rattle_verdict",
            "quadratic_expand", "envelope_line", "impact_periodicity", "FEATURE_NAMES", "impacts", "SpeedFreeEvidence",
@@ -841,9 +843,7 @@ def _peak_positions(env: np.ndarray, pk: np.ndarray) -> np.ndarray:
         return np.zeros(0)
     i = np.clip(pk, 1, env.size - 2)
     y0, y1, y2 = (np.log(np.maximum(np.asarray(env[q], dtype=float), 1e-30)) for q in (i - 1, i, i + 1))
-    den = y0 - 2 * y1 + y2
-    safe = np.where(den < -1e-12, den, -1.0)
-    return i + np.where(den < -1e-12, np.clip(0.5 * (y0 - y2) / safe, -0.5, 0.5), 0.0)
+    return i + parabolic_offset(y0, y1, y2, curvature_max=-1e-12)
 
 
 def _resonances(inp: RattleInputs, pk: np.ndarray, floor: float) -> int:

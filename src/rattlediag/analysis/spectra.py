@@ -13,7 +13,28 @@ import numpy as np
 from ..errors import ParameterError
 from ..units import P_REF
 
-__all__ = ["Spectrogram", "spectrogram", "a_weighting_db", "frames", "stft_power"]
+__all__ = ["Spectrogram", "spectrogram", "a_weighting_db", "frames", "stft_power", "parabolic_offset"]
+
+
+def parabolic_offset(y0, y1, y2, *, curvature_max: float = 0.0):
+    """Where the parabola through ``(-1, y0), (0, y1), (1, y2)`` peaks, relative to the middle point.
+
+    Parameters
+    ----------
+    y0, y1, y2 : array_like
+        Values at the middle point's left neighbour, the point, its right neighbour [unit].
+    curvature_max : float
+        The parabola must bend down by more than this (``y0 - 2 y1 + y2 < curvature_max``) [unit]; elsewhere the
+        offset is 0.
+
+    Returns
+    -------
+    ndarray
+        The vertex's offset ``(y0 - y2) / (2 (y0 - 2 y1 + y2))``, clipped to [-0.5, 0.5] [samples].
+    """
+    den = y0 - 2 * y1 + y2
+    down = den < curvature_max
+    return np.clip(np.where(down, 0.5 * (y0 - y2) / np.where(down, den, -1.0), 0.0), -0.5, 0.5)
 
 
 def a_weighting_db(f_hz):

@@ -120,6 +120,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ParameterError
+from .spectra import parabolic_offset
 
 __all__ = [
     "DEFAULT_RPM_RANGE",
@@ -607,9 +608,7 @@ def refine_track(xs, fs_s, starts, win, rpm0, orders, weights, f_hi, *, f_lo=4.0
         kk = np.clip(k, 1, r.size - 2)
         rr = np.arange(jj.size)
         s0, s1, s2 = sc[rr, kk - 1], sc[rr, kk], sc[rr, kk + 1]
-        den = s0 - 2 * s1 + s2
-        d = np.where(den < 0, 0.5 * (s0 - s2) / np.where(den < 0, den, -1.0), 0.0)
-        d = np.clip(d, -0.5, 0.5)
+        d = parabolic_offset(s0, s1, s2)
         out[jj] = out[jj] * (r[kk] + d * step)
         if explained is not None:
             explained[jj] = _explained_share(pdb, z, df, out[jj] / 60.0, ostep, n_fft / n_win, f_lo, f_hi)
@@ -634,8 +633,7 @@ def _peak_kernel(pdb: np.ndarray, z: np.ndarray, df: float, f: np.ndarray, win_s
         return out
     bi = bi + 1
     y0, y1, y2 = pdb[fi, bi - 1], pdb[fi, bi], pdb[fi, bi + 1]
-    den = y0 - 2 * y1 + y2
-    dl = np.clip(np.where(den < 0, 0.5 * (y0 - y2) / np.where(den < 0, den, -1.0), 0.0), -0.5, 0.5)
+    dl = parabolic_offset(y0, y1, y2)
     fp = ((bi + dl) * df).astype(np.float32)
     zp = (z[fi, bi] - 0.25 * (y0 - y2) * dl).astype(np.float32)  # the parabola's top
     inv = (1.0 / np.hypot(a_s / win_s, b_s * fp)).astype(np.float32)
@@ -765,8 +763,7 @@ def relative_rate(xs: np.ndarray, fs: float, times_s: np.ndarray, *, win_s: floa
     j = np.clip(np.argmax(C, axis=1), 1, lags.size - 2)
     r = np.arange(j.size)
     s0, s1, s2 = C[r, j - 1], C[r, j], C[r, j + 1]
-    den = s0 - 2 * s1 + s2
-    d = np.clip(np.where(den < 0, 0.5 * (s0 - s2) / np.where(den < 0, den, -1.0), 0.0), -0.5, 0.5)
+    d = parabolic_offset(s0, s1, s2)
     g = (lags[j] + d) * step / hop_s
     return np.interp(np.asarray(times_s, dtype=float), tm, g)
 
@@ -940,9 +937,7 @@ def estimate_speed(
         if cand.size >= 3:
             j = np.clip(path, 1, cand.size - 2)
             s0, s1, s2 = (total[rows, k].astype(float) for k in (j - 1, j, j + 1))
-            den = s0 - 2 * s1 + s2
-            delta = np.where(den < 0, 0.5 * (s0 - s2) / np.where(den < 0, den, -1.0), 0.0)
-            delta = np.clip(delta, -0.5, 0.5) + (j - path)
+            delta = parabolic_offset(s0, s1, s2) + (j - path)
             rpm = cand[0] * (1 + grid_step) ** (path + delta) if prior_range is None or cand.size > 3 else cand[path]
         else:
             rpm = cand[path]

@@ -252,3 +252,18 @@ def test_without_a_reliable_speed_a_periodic_tick_train_is_a_tick():
     assert R.classify_speed_free(_tick_features(), aperiodic).reason == "speed_unreliable"
     rattle = R.classify_speed_free(_tick_features(timing_scatter=0.03, resonances=4.0), ev)
     assert rattle.reason != "tick"
+
+
+def test_training_refuses_features_computed_before_a_field_existed():
+    # a cached case from before a feature was added reads the class default as if it were measured: refused
+    import pickle
+
+    from rattlediag.testing.training import _check_fresh
+
+    fresh = _tick_features()
+    _check_fresh([fresh], "cache")  # every field measured: accepted
+    old = pickle.loads(pickle.dumps(fresh))
+    del old.__dict__["timing_triples"]  # as unpickled from before the field (the default fills the attribute)
+    assert old.timing_triples == 0
+    with pytest.raises(SystemExit, match="timing_triples"):
+        _check_fresh([fresh, old], "cache")

@@ -345,10 +345,17 @@ def rule_rates(y, verdicts) -> dict:
 
 
 def _check_fresh(feats, what: str) -> None:
-    """Refuse pickled features computed before a feature existed (its default would read as a measurement)."""
-    stale = [f for f in feats if "timing_triples" not in vars(f)]
+    """Refuse pickled features computed before one of :class:`~rattlediag.analysis.rattle.RattleFeatures`' fields
+    existed (unpickled, it reads the class default as if measured)."""
+    import dataclasses
+
+    from ..analysis.rattle import RattleFeatures
+
+    names = {f.name for f in dataclasses.fields(RattleFeatures)}
+    stale = [f for f in feats if not names <= vars(f).keys()]
     if stale:
-        raise SystemExit(f"error: {what} holds {len(stale)} cases computed before timing_scatter existed; "
+        missing = sorted(names - vars(stale[0]).keys())
+        raise SystemExit(f"error: {what} holds {len(stale)} cases computed before {', '.join(missing)} existed; "
                          "recompute the features (a new --cache file)")
 
 

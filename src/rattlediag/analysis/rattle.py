@@ -92,6 +92,14 @@ FEATURE_NAMES = (
 squares and pairwise products, is still read: :func:`rattle_probability`)."""
 
 
+TIMING_SCATTER_REF = 0.012
+"""Timing scatter at the boundary between a commanded event and a free flight [firing periods]: an injector or valve
+tick repeats within 0.1-0.5 % of the period (0.3-2 crank degrees), a neutral rattle's impacts scatter by 1-5 %
+(docs/physics.md#rattle-features).  :func:`timing_scatter` shrinks its estimate towards it when few triples measure it
+(and returns it when none does), so that an unmeasured scatter is evidence for neither.  Also the default of
+:attr:`RattleFeatures.timing_scatter`."""
+
+
 @dataclass(frozen=True)
 class RattleFeatures:
     """Rattle features of one signal (all dimensionless unless stated).
@@ -231,7 +239,7 @@ class RattleFeatures:
     impact_rate_order: float = 0.0
     second_subband_excess_dB: float = 0.0
     resonances: float = 0.0
-    timing_scatter: float = 0.012  # TIMING_SCATTER_REF: unmeasured (also what features pickled before it read)
+    timing_scatter: float = TIMING_SCATTER_REF  # unmeasured (also what features pickled before it read)
     timing_triples: int = 0
 
     def vector(self) -> np.ndarray:
@@ -766,11 +774,6 @@ TIMING_SCATTER_TOLERANCE = 0.12
 away, and a bounce, 0.05-0.2, are not)."""
 TIMING_SCATTER_MAX_PERIODS = 4
 """... and ``m`` is at most this (an impact missing in up to three periods in between) [firing periods]."""
-TIMING_SCATTER_REF = 0.012
-"""Timing scatter at the boundary between a commanded event and a free flight [firing periods]: an injector or valve
-tick repeats within 0.1-0.5 % of the period (0.3-2 crank degrees), a neutral rattle's impacts scatter by 1-5 %
-(docs/physics.md#rattle-features).  :func:`timing_scatter` shrinks its estimate towards it when few triples measure it
-(and returns it when none does), so that an unmeasured scatter is evidence for neither."""
 TIMING_SCATTER_PRIOR_TRIPLES = 2.0
 """Weight of :data:`TIMING_SCATTER_REF` in the estimate, in triples (:func:`timing_scatter`): the ratio of the
 variances of ``ln s`` from ``n`` triples (about ``1.35 / n``: the median absolute deviation has 37 % efficiency) and

@@ -13,6 +13,11 @@ terminal events on zeta = 0 and zeta = eta, restarting after each impact with th
 law.  Both are timed per forcing cycle in this run; accuracy is the largest error of the impact
 phase (tau mod 2 pi, i.e. the impact time within its cycle) against the closed form.  Finally 10,000 cycles of the paper's example (Gamma = 2, eta = 0.5,
 e = 0, from rest) are timed after the JIT warm-up.
+
+``--scatter``: the per-firing-period driver scatter (docs/physics.md#driver-scatter) against the
+periodic driver in the same run: the event solver on the default engine driver (700/800/900 rpm,
+2000 cycles, ``[impact.scatter]`` defaults) and the model run a 5 s render makes (``models.run.run``,
+which with scatter also runs the periodic steady state for the regime label).
 """
 
 from __future__ import annotations
@@ -104,7 +109,11 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--ivp-cycles", type=int, default=40, help="forcing cycles for solve_ivp")
     ap.add_argument("--cycles", type=int, default=10000, help="forcing cycles for the exact solver")
+    ap.add_argument("--scatter", action="store_true", help="only: per-firing driver scatter vs periodic driver")
     args = ap.parse_args()
+    if args.scatter:
+        scatter_bench()
+        return
 
     t0 = time.perf_counter()
     simulate_dimless(2.0, 0.5, 0.0, cycles=3, transient_cycles=1)  # JIT warm-up (or cache load)
@@ -131,6 +140,30 @@ def main() -> None:
           f"({r.n_events} events, regime {r.regime}, period {r.period_cycles}); goal < 50 ms")
     t_c, r = best_of(lambda: simulate_dimless(2.0, 0.5, 0.5, cycles=10000, transient_cycles=100), 3)
     print(f"chatter case (Gamma=2, eta=0.5, e=0.5), 10,000 cycles: {t_c * 1e3:.1f} ms ({r.n_events} events)")
+
+
+def scatter_bench() -> None:
+    """Ratio of the scattered to the periodic driver, measured in this run."""
+    from rattlediag import config
+    from rattlediag.models import impact
+    from rattlediag.models.run import run
+
+    cfg = config.default()
+    n = 2000
+    print(f"{'rpm':>5s} {'periodic [ms]':>14s} {'scattered [ms]':>15s} {'ratio':>6s}   event solver, {n} cycles")
+    for rpm in (700.0, 800.0, 900.0):
+        prm = impact.physical_params(cfg, speed_rpm=rpm)
+        sc = impact.scatter_from_config(cfg, n, seed=0)
+        kw = dict(cycles=n, transient_cycles=100, driver=prm.driver)
+        impact.simulate_dimless(prm.gamma, prm.eta, prm.restitution, scatter=sc, **kw)  # JIT / cache
+        t_p, _ = best_of(lambda: impact.simulate_dimless(prm.gamma, prm.eta, prm.restitution, **kw), 3)
+        t_s, _ = best_of(lambda: impact.simulate_dimless(prm.gamma, prm.eta, prm.restitution, scatter=sc, **kw), 3)
+        print(f"{rpm:5.0f} {t_p * 1e3:14.1f} {t_s * 1e3:15.1f} {t_s / t_p:6.2f}")
+    print(f"{'rpm':>5s} {'periodic [ms]':>14s} {'scattered [ms]':>15s} {'ratio':>6s}   models.run.run, 5 s")
+    for rpm in (700.0, 800.0, 900.0):
+        t_p, _ = best_of(lambda: run(cfg, "impact", speed_rpm=rpm, duration_s=5.0), 3)
+        t_s, _ = best_of(lambda: run(cfg, "impact", speed_rpm=rpm, duration_s=5.0, scatter_seed=0), 3)
+        print(f"{rpm:5.0f} {t_p * 1e3:14.1f} {t_s * 1e3:15.1f} {t_s / t_p:6.2f}")
 
 
 if __name__ == "__main__":

@@ -41,6 +41,7 @@ __all__ = [
     "ClutchConfig",
     "LooseGearConfig",
     "ImpactConfig",
+    "ScatterConfig",
     "ModeConfig",
     "TransferPathConfig",
     "RenderConfig",
@@ -397,6 +398,44 @@ class DrivelineConfig(_Section):
 
 
 @_dc
+class ScatterConfig(_Section):
+    """Per-firing-period scatter of the impact model's driver (docs/physics.md#driver-scatter).
+
+    In firing period ``k`` the driver acceleration is ``g_k s''(tau - d_k)`` with
+    ``g_k = 1 + a_k + c_(k mod cylinders)``.  It applies where the impact model makes sound
+    (``render``, ``render --onto`` and the training cases made with them), drawn from the
+    render's seed; ``simulate --model impact`` and ``predict`` keep the periodic steady state on
+    which the regime labels, ``period_cycles`` and C_M/C_s are defined.  All three at 0: no scatter
+    (the periodic driver, identical results).
+
+    Defaults [estimate]: a diesel's cycle-to-cycle scatter of peak pressure / IMEP at idle is a
+    few per cent and its combustion timing scatters with a standard deviation of the order of
+    0.5-1 deg crank angle; cylinder-to-cylinder imbalance of injected quantity is a few per cent
+    (idle balance control reduces it).  The driver is the chain's mass-controlled response
+    (firing frequency far above the clutch pre-damper mode), so its acceleration follows the
+    torque within the period.  The amplitude sd 0.02 is applied to the whole driver, of which
+    the compression part does not scatter, and the timing shift moves the whole driver, though
+    only the combustion part moves: both are upper-end readings of the combustion scatter, so the
+    lower ends of the ranges were taken (0.02, 0.5 deg).  Not fitted to any measurement nor to
+    any classifier score.
+    """
+
+    _prefix: typing.ClassVar[str] = "impact.scatter"
+    amplitude_sd: float = param(
+        0.02, doc="cycle-to-cycle standard deviation of the driver amplitude factor g_k (dimensionless) [estimate]",
+        ge=0, le=0.1,
+    )
+    cylinder_sd: float = param(
+        0.02, doc="standard deviation of the fixed per-cylinder amplitude pattern, repeating every `cylinders` "
+        "firing periods, zero mean (dimensionless) [estimate]", ge=0, le=0.1,
+    )
+    timing_sd_deg: float = param(
+        0.5, doc="standard deviation of the combustion timing shift d_k of each firing period [deg crank angle] "
+        "[estimate]", ge=0, le=5,
+    )
+
+
+@_dc
 class ImpactConfig(_Section):
     """Impact model (free gear in its backlash) driven from the configuration."""
 
@@ -429,6 +468,9 @@ class ImpactConfig(_Section):
     chatter_speed_tol: float = param(
         1.0e-7, doc="chatter cut-off: post-impact relative speed [X1 omega] below which the gear sticks",
         gt=0, le=1e-4,
+    )
+    scatter: ScatterConfig = param(
+        default_factory=ScatterConfig, doc="per-firing-period scatter of the driver (render and render --onto)"
     )
 
     def _check(self) -> None:

@@ -27,7 +27,7 @@ def render_cmd(
     engine_level: Optional[float] = typer.Option(
         None, "--engine-noise-level-dba", help="A-weighted engine-noise level [dB] (default: render.engine_noise_level_dBA)."
     ),
-    seed: Optional[int] = typer.Option(None, "--seed", help="Seed of the engine noise (default: render.seed)."),
+    seed: Optional[int] = typer.Option(None, "--seed", help="Seed of the engine noise and the driver scatter (default: render.seed)."),
     loudness: bool = typer.Option(
         False, "--loudness", help="Add the ISO 532-1 loudness [sone] of the first 5 s to the sidecar (slower)."
     ),

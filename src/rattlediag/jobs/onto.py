@@ -46,7 +46,7 @@ def _segments(t: np.ndarray, r: np.ndarray, max_segment_s: float, rel_tol: float
 
 
 def rattle_along(times_s, rpm, n: int, fs: float, cfg, *, model: str = "impact", phase_rad: float = 0.0,
-                 max_segment_s: float = 2.0, rel_tol: float = 0.04):
+                 max_segment_s: float = 2.0, rel_tol: float = 0.04, seed: int = 0):
     """Rattle sound pressure [Pa] simulated along a speed history.
 
     Parameters
@@ -68,13 +68,18 @@ def rattle_along(times_s, rpm, n: int, fs: float, cfg, *, model: str = "impact",
         Longest segment simulated at one speed [s].
     rel_tol : float
         Largest relative speed spread within a segment.
+    seed : int
+        Seed of the impact model's per-firing driver scatter (``[impact.scatter]``,
+        docs/physics.md#driver-scatter): one cylinder pattern for the whole history, the cycle
+        draws of segment ``i`` from stream ``i``.
 
     Returns
     -------
     p : ndarray, shape (n,)
         Rattle sound pressure at the listener [Pa].
     info : dict
-        ``impacts`` (count), ``segments`` (count), ``rpm_mean``, ``regimes`` (regime -> seconds).
+        ``impacts`` (count), ``segments`` (count), ``rpm_mean``, ``regimes`` (regime -> seconds, of
+        the periodic steady state), ``driver_scatter`` (what the driver assumed, None: periodic).
     """
     from ..analysis.rpm import RpmTrack, crank_angle_uniform
     from ..models.results import ImpactEvents
@@ -103,13 +108,20 @@ def rattle_along(times_s, rpm, n: int, fs: float, cfg, *, model: str = "impact",
     events = []
     total = 0
     regimes: dict = {}
-    for i0, i1 in _segments(tsub, rs, max_segment_s, rel_tol):
+    scat = None
+    for iseg, (i0, i1) in enumerate(_segments(tsub, rs, max_segment_s, rel_tol)):
         a = float(tsub[i0])
         b = float(tsub[i1]) if i1 < tsub.size else n / fs
         if b - a <= 0:
             continue
         r_seg = float(np.mean(rs[i0:i1]))
-        run = run_model(cfg, "impact", speed_rpm=r_seg, duration_s=b - a)
+        run = run_model(cfg, "impact", speed_rpm=r_seg, duration_s=b - a, scatter_seed=int(seed),
+                        scatter_stream=iseg)
+        if scat is None and run.details.get("scatter") is not None:
+            s0 = run.details["scatter"]
+            scat = {k: s0[k] for k in ("model", "amplitude_sd", "cylinder_sd", "timing_sd_deg", "firing_period_deg",
+                                       "clip_sd", "seed", "cylinder_pattern")}
+            scat["streams"] = "segment index"
         regimes[run.regime] = regimes.get(run.regime, 0.0) + (b - a)
         w = 2 * math.pi * fo * r_seg / 60.0  # model firing angular frequency
         k0 = int(math.floor(a * fs))
@@ -132,12 +144,14 @@ def rattle_along(times_s, rpm, n: int, fs: float, cfg, *, model: str = "impact",
             events.append(sub)
             total += int(keep.sum())
     if not events:
-        return np.zeros(n), {"impacts": 0, "segments": 0, "rpm_mean": float(np.mean(r)), "regimes": regimes}
+        return np.zeros(n), {"impacts": 0, "segments": 0, "rpm_mean": float(np.mean(r)), "regimes": regimes,
+                             "driver_scatter": scat}
     path = build_path(cfg.transfer_path, fs=fs)
     p = render_impacts(events, path, fs=fs, duration_s=n / fs, t0_s=0.0)
     p = p[:n] if p.size >= n else np.pad(p, (0, n - p.size))
     assert isinstance(events[0], ImpactEvents)
-    return p, {"impacts": total, "segments": len(events), "rpm_mean": float(np.mean(r)), "regimes": regimes}
+    return p, {"impacts": total, "segments": len(events), "rpm_mean": float(np.mean(r)), "regimes": regimes,
+               "driver_scatter": scat}
 
 
 @dataclass(frozen=True, eq=False)
@@ -187,7 +201,8 @@ def render_onto(recording, out, cfg=None, *, channel: int | str = 0, pa_per_unit
     model : {"impact"}
         Model simulating the impacts.
     seed : int
-        Seed of the firing-cycle phase of the rattle on the recording.
+        Seed of the firing-cycle phase of the rattle on the recording and of the impact model's
+        per-firing driver scatter (``[impact.scatter]``; the sidecar's ``driver_scatter``).
     sample_rate : float, optional
         Sample rate of CSV/NPZ recordings [Hz].
     force : bool
@@ -226,7 +241,7 @@ def render_onto(recording, out, cfg=None, *, channel: int | str = 0, pa_per_unit
     n = data.shape[1]
     rng = np.random.default_rng(seed)
     p, info = rattle_along(res.track.times_s, res.track.rpm, n, fs, cfg, model=model,
-                           phase_rad=float(rng.uniform(0, 2 * math.pi)))
+                           phase_rad=float(rng.uniform(0, 2 * math.pi)), seed=int(seed))
     rec_dBA = float(leq_db(data[ch], fs, weighting="A"))
     if info["impacts"] and rattle_level_dBA is not None:
         cur = float(leq_db(p, fs, weighting="A"))
@@ -252,6 +267,7 @@ def render_onto(recording, out, cfg=None, *, channel: int | str = 0, pa_per_unit
         "pa_per_unit": fac,
         "calibrated": bool(res.extra["calibrated"]),
         "seed": int(seed),
+        "driver_scatter": info.get("driver_scatter"),
         "units": "Pa (float WAV: the recording times pa_per_unit, plus the rattle)",
         "warnings": [w for w in res.warnings if "rattle" not in w],
     }

@@ -73,7 +73,7 @@ def render(path: str | Path, cfg=None, *, model: str | None = None, speed_rpm: f
     engine_noise_level_dBA : float, optional
         A-weighted engine-noise level [dB re 20 µPa] (``render.engine_noise_level_dBA``).
     seed : int, optional
-        Seed of the engine noise, >= 0 (``render.seed``).
+        Seed of the engine noise and of the impact model's driver scatter, >= 0 (``render.seed``).
     calibration : rattlediag.prediction.Calibration, optional
         Mapping for ``predicted_level_dBA`` (default: the configuration's).
     loudness : bool
@@ -139,7 +139,9 @@ def write_render(path: str | Path, cfg, *, model: str | None = None, speed_rpm: 
         A-weighted level of the engine noise [dB re 20 µPa] (``render.engine_noise_level_dBA``;
         0: the engine-noise model's own level at the operating point).
     seed : int, optional
-        Seed of the engine noise, >= 0 (``render.seed``).
+        Seed of the engine noise and of the impact model's per-firing driver scatter, >= 0
+        (``render.seed``; the scatter's sds are ``[impact.scatter]``, docs/physics.md#driver-scatter,
+        recorded in the sidecar's ``driver_scatter``; ``regime`` is the periodic steady state's).
     calibration : rattlediag.prediction.Calibration, optional
         Mapping used for ``predicted_level_dBA`` (default: the configuration's).
     loudness : bool
@@ -199,7 +201,10 @@ def write_render(path: str | Path, cfg, *, model: str | None = None, speed_rpm: 
     block = DEFAULT_BLOCK if block is None else int(block)
 
     tpath = build_path(cfg.transfer_path, fs=fs)  # may raise on a bad measured path, before simulating
-    run = run_model(cfg, model, speed_rpm=speed_rpm, duration_s=duration_s)
+    # the impact model's driver scatters from firing to firing as a real engine does ([impact.scatter],
+    # docs/physics.md#driver-scatter), drawn from the render's seed; the regime stays the periodic one's
+    run = run_model(cfg, model, speed_rpm=speed_rpm, duration_s=duration_s,
+                    scatter_seed=seed if model == "impact" else None)
     t0 = run.t0_s
     n_total = int(round(duration_s * fs))
     rattle = iter_blocks(run.events, tpath, fs=fs, duration_s=duration_s, t0_s=t0, block=block)
@@ -298,6 +303,8 @@ def write_render(path: str | Path, cfg, *, model: str | None = None, speed_rpm: 
             "predicted_level_dBA": predicted,
             "calibration": cal.to_dict(),
             "engine_noise": None if eng is None else {**eng.describe(), "seed": seed},
+            # what the impact model's driver assumed: per-firing scatter (sds, seed, pattern) or None (periodic)
+            "driver_scatter": run.details.get("scatter"),
             "expected_total_level_dBA": exp_total,
             "rendered_rattle_level_dBA": ra,
             "rendered_rattle_level_dB": rz,

@@ -250,7 +250,46 @@ def _bisect_sign(x0, x1, pos0, a, n, p, invg):
 
 
 @njit(cache=True)
-def find_splits(a, n, p, invg, period, nsamp):
+def _newton_sign(x0, x1, pos0, a, n, p, invg):
+    """:func:`_bisect_sign` by safeguarded Newton steps (``f' = sum a n^3 cos(n t + p)``), then bisection.
+
+    Same result contract (the first float of the other sign, to within the bisection's last
+    step); a few evaluations instead of ~50.  Used where the splits are recomputed often
+    (the scattered driver, one set per forcing cycle).
+    """
+    x = 0.5 * (x0 + x1)
+    for _ in range(60):
+        if not (x0 < x < x1):
+            break
+        fx = rel_accel(x, a, n, p, invg)
+        if (fx > 0.0) == pos0:
+            x0 = x
+        else:
+            x1 = x
+        if x1 - x0 <= 8.0 * _EPS * (abs(x0) + abs(x1)):
+            break
+        d = 0.0
+        for k in range(a.size):
+            d += a[k] * n[k] ** 3 * math.cos(n[k] * x + p[k])
+        xn = x - fx / d if d != 0.0 else 0.5 * (x0 + x1)
+        if not (x0 < xn < x1):
+            xn = 0.5 * (x0 + x1)
+        elif abs(xn - x) < 1e-9 * (abs(x0) + abs(x1) + 1.0):
+            # converging from one side: overshoot by one more step to collapse the far end of the bracket
+            q = xn + (xn - x)
+            if x0 < q < x1:
+                if (rel_accel(q, a, n, p, invg) > 0.0) == pos0:
+                    x0 = q
+                else:
+                    x1 = q
+            if not (x0 < xn < x1):
+                xn = 0.5 * (x0 + x1)
+        x = xn
+    return _bisect_sign(x0, x1, pos0, a, n, p, invg)
+
+
+@njit(cache=True)
+def find_splits(a, n, p, invg, period, nsamp, fast_roots=False):
     """Sign changes of ``f(t)`` on ``[0, period]`` and the sign on each piece.
 
     The interval is sampled on ``nsamp`` points; a sub-interval whose end values
@@ -258,6 +297,8 @@ def find_splits(a, n, p, invg, period, nsamp):
     sum |a_k| n_k^3`` (``|f| >= (|f0| + |f1| - M3 h)/2``) or ``|f''| <= M4 = sum
     |a_k| n_k^4`` (``|f| >= min(|f0|, |f1|) - M4 h^2/8``), else bisected, down to a
     depth limit where an unresolved tangency only adds a harmless split point.
+
+    ``fast_roots`` refines the sign changes with :func:`_newton_sign` instead of bisection.
 
     Returns
     -------
@@ -303,7 +344,10 @@ def find_splits(a, n, p, invg, period, nsamp):
             p1 = f1 > 0.0
             if p0 != p1:
                 if nr < cap:
-                    roots[nr] = _bisect_sign(x0, x1, p0, a, n, p, invg)
+                    if fast_roots:
+                        roots[nr] = _newton_sign(x0, x1, p0, a, n, p, invg)
+                    else:
+                        roots[nr] = _bisect_sign(x0, x1, p0, a, n, p, invg)
                     nr += 1
                 continue
             w = x1 - x0

@@ -92,6 +92,9 @@ from .results import FLANK_BACK, FLANK_DRIVE, ImpactEvents, flank_name
 
 __all__ = [
     "Driver",
+    "DriverScatter",
+    "driver_scatter",
+    "scatter_from_config",
     "ImpactParams",
     "ImpactResult",
     "harmonic_driver",
@@ -219,6 +222,189 @@ class Driver:
 def harmonic_driver() -> Driver:
     """The harmonic driver ``x1 = X1 sin(tau)``."""
     return Driver(np.array([1.0]), np.array([1.0]), np.array([0.0]), 1, "harmonic")
+
+
+# --------------------------------------------------------------------------- #
+# per-firing-period scatter of the driver (docs/physics.md#driver-scatter)
+# --------------------------------------------------------------------------- #
+_SCATTER_TAG = 0x5CA77E12
+"""Mixed into the scatter's seeds so that its draws are independent of other streams of the same seed."""
+
+_SCATTER_CLIP = 3.0
+"""Normal draws of the scatter are clipped at this many standard deviations."""
+
+
+@dataclass(frozen=True, eq=False)
+class DriverScatter:
+    """Per-forcing-cycle scatter of the driver acceleration (docs/physics.md#driver-scatter).
+
+    In forcing cycle ``k`` (``tau`` in ``[2 pi k, 2 pi (k + 1))``) the driver's acceleration is
+    ``g_k s''(tau - d_k)``; the driver's displacement and velocity are its integrals, continuous at
+    the cycle boundaries (so is the gap ``zeta`` and its rate: only the acceleration jumps).
+
+    Attributes
+    ----------
+    gain : ndarray, shape (cycles,)
+        Amplitude factors ``g_k`` (dimensionless, > 0).
+    shift : ndarray, shape (cycles,)
+        Timing shifts ``d_k`` [rad of tau].
+    info : dict
+        What was assumed (JSON-ready: the standard deviations, seed, model).
+    """
+
+    gain: np.ndarray
+    shift: np.ndarray
+    info: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        g = np.asarray(self.gain, dtype=float)
+        d = np.asarray(self.shift, dtype=float)
+        if g.ndim != 1 or d.shape != g.shape or g.size == 0:
+            raise ParameterError("scatter: gain and shift must be 1-d arrays of one value per forcing cycle")
+        if not (np.all(np.isfinite(g)) and np.all(g > 0) and np.all(np.isfinite(d))):
+            raise ParameterError("scatter: gains must be finite and > 0, shifts finite")
+        object.__setattr__(self, "gain", g)
+        object.__setattr__(self, "shift", d)
+
+    def _check_cycles(self, cycles: int) -> None:
+        if self.gain.size < cycles:
+            raise ParameterError(f"scatter holds {self.gain.size} forcing cycles, the run needs {cycles}")
+
+    def motion(self, drv: Driver, taus, first_cycle: int = 0):
+        """The scattered driver's displacement, velocity and acceleration [X1, X1 omega, X1 omega^2] at ``taus``.
+
+        Displacement and velocity are continuous: in cycle ``k`` they are ``g_k s(tau - d_k)`` plus
+        the linear function that joins them to the previous cycle's end (zero in ``first_cycle``).
+        ``taus`` must lie in the cycles the scatter covers.
+
+        Parameters
+        ----------
+        drv : Driver
+            The unscattered driver ``s``.
+        taus : array_like
+            Times [rad of tau].
+        first_cycle : int
+            Cycle the run starts in (where the offsets are zero).
+
+        Returns
+        -------
+        x1, v1, a1 : ndarray
+            Displacement [X1], velocity [X1 omega], acceleration [X1 omega^2].
+        """
+        two_pi = 2.0 * math.pi
+        taus = np.asarray(taus, dtype=float)
+        g, d = self.gain, self.shift
+        nc = g.size
+        k = np.clip(np.floor(taus / two_pi).astype(np.int64), first_cycle, nc - 1)
+        # continuity offsets alpha_k + beta_k (tau - 2 pi k), accumulated from first_cycle
+        kk = np.arange(first_cycle, nc)
+        tb = two_pi * kk[1:]  # boundaries between cycle kk[:-1] and kk[1:]
+        jump_x = g[kk[:-1]] * drv.s(tb - d[kk[:-1]]) - g[kk[1:]] * drv.s(tb - d[kk[1:]])
+        jump_v = g[kk[:-1]] * drv.ds(tb - d[kk[:-1]]) - g[kk[1:]] * drv.ds(tb - d[kk[1:]])
+        beta = np.concatenate([[0.0], np.cumsum(jump_v)])
+        # alpha_{k+1} = alpha_k + beta_k 2 pi + jump_x  (offset at the start of each cycle)
+        alpha = np.concatenate([[0.0], np.cumsum(jump_x + beta[:-1] * two_pi)])
+        i = k - first_cycle
+        dt = taus - two_pi * k
+        gk, dk = g[k], d[k]
+        x = gk * drv.s(taus - dk) + alpha[i] + beta[i] * dt
+        v = gk * drv.ds(taus - dk) + beta[i]
+        acc = gk * drv.dds(taus - dk)
+        return x, v, acc
+
+
+def driver_scatter(cycles: int, *, amplitude_sd: float = 0.0, cylinder_sd: float = 0.0,
+                   timing_sd_deg: float = 0.0, cylinders: int = 4, strokes: int = 4,
+                   seed: int | tuple = 0, stream: int = 0) -> DriverScatter:
+    """Draw the per-firing-period scatter of the driver (docs/physics.md#driver-scatter).
+
+    ``g_k = 1 + a_k + c_(k mod cylinders)``: ``a_k`` cycle-to-cycle, normal with sd ``amplitude_sd``;
+    ``c_j`` a fixed zero-mean pattern over the firing slots (one per cylinder), normal with sd
+    ``cylinder_sd`` before its mean is removed.  ``d_k`` normal with sd ``timing_sd_deg`` [deg crank
+    angle], converted to tau with the firing period ``360 strokes / (2 cylinders)`` deg = ``2 pi``.
+    Normal draws are clipped at 3 sd.  Draws come from ``numpy.random.default_rng`` seeded with
+    ``seed`` (the pattern: ``seed`` only; the cycles: ``seed`` and ``stream``, so that consecutive
+    segments of one engine share its cylinder pattern).
+
+    Parameters
+    ----------
+    cycles : int
+        Forcing (firing) cycles to draw.
+    amplitude_sd, cylinder_sd : float
+        Standard deviations of the amplitude factor (dimensionless, in [0, 0.1]).
+    timing_sd_deg : float
+        Standard deviation of the timing [deg crank angle], in [0, 5].
+    cylinders, strokes : int
+        Engine layout (firing period and pattern length).
+    seed : int or tuple of int
+        Seed (>= 0).
+    stream : int
+        Index of the cycle draws for this seed (>= 0).
+
+    Returns
+    -------
+    DriverScatter
+    """
+    for name, v, hi in (("amplitude_sd", amplitude_sd, 0.1), ("cylinder_sd", cylinder_sd, 0.1),
+                        ("timing_sd_deg", timing_sd_deg, 5.0)):
+        if not (isinstance(v, (int, float, np.floating)) and math.isfinite(v) and 0.0 <= v <= hi):
+            raise ParameterError(f"{name}={v!r} must be in [0, {hi:g}]", param=name)
+    if not (isinstance(cycles, (int, np.integer)) and cycles >= 1):
+        raise ParameterError(f"cycles={cycles!r} must be an integer >= 1", param="cycles")
+    if not (isinstance(cylinders, (int, np.integer)) and cylinders >= 1) or strokes not in (2, 4):
+        raise ParameterError(f"cylinders={cylinders!r}, strokes={strokes!r}: need cylinders >= 1, strokes 2 or 4")
+    seeds = tuple(int(x) for x in (seed if isinstance(seed, tuple) else (seed,)))
+    if any(x < 0 for x in seeds) or stream < 0:
+        raise ParameterError(f"seed={seed!r}, stream={stream!r} must be >= 0", param="seed")
+
+    def normal(key, size):
+        z = np.random.default_rng([_SCATTER_TAG, *seeds, *key]).standard_normal(size)
+        return np.clip(z, -_SCATTER_CLIP, _SCATTER_CLIP)
+
+    pattern = normal((0,), cylinders) * float(cylinder_sd)
+    if cylinders > 1:
+        pattern = pattern - pattern.mean()
+    else:
+        pattern = np.zeros(1)
+    a = normal((1, int(stream)), cycles) * float(amplitude_sd)
+    firing_deg = 360.0 * (strokes / 2.0) / cylinders
+    d_deg = normal((2, int(stream)), cycles) * float(timing_sd_deg)
+    gain = 1.0 + a + pattern[np.arange(cycles) % cylinders]
+    shift = d_deg * (2.0 * math.pi / firing_deg)
+    info = {
+        "model": "per firing period k: driver acceleration g_k s''(tau - d_k), g_k = 1 + a_k + c_(k mod cylinders)",
+        "amplitude_sd": float(amplitude_sd),
+        "cylinder_sd": float(cylinder_sd),
+        "timing_sd_deg": float(timing_sd_deg),
+        "firing_period_deg": firing_deg,
+        "clip_sd": _SCATTER_CLIP,
+        "seed": list(seeds) if len(seeds) > 1 else seeds[0],
+        "stream": int(stream),
+        "cylinder_pattern": [float(x) for x in pattern],
+    }
+    return DriverScatter(gain, shift, info)
+
+
+def scatter_from_config(cfg, cycles: int, *, seed: int | tuple, stream: int = 0) -> DriverScatter | None:
+    """The driver scatter of ``cfg.impact.scatter`` for ``cycles`` forcing cycles (None when all its sds are 0).
+
+    Parameters
+    ----------
+    cfg : rattlediag.config.Config
+        Configuration (``[impact.scatter]`` and the engine layout).
+    cycles : int
+        Forcing cycles to draw.
+    seed : int or tuple of int
+        Seed of the draws (the render's ``render.seed``).
+    stream : int
+        Index of the cycle draws (one per simulated segment).
+    """
+    sc = cfg.impact.scatter
+    if sc.amplitude_sd == 0 and sc.cylinder_sd == 0 and sc.timing_sd_deg == 0:
+        return None
+    return driver_scatter(cycles, amplitude_sd=sc.amplitude_sd, cylinder_sd=sc.cylinder_sd,
+                          timing_sd_deg=sc.timing_sd_deg, cylinders=cfg.engine.cylinders,
+                          strokes=cfg.engine.strokes, seed=seed, stream=stream)
 
 
 # --------------------------------------------------------------------------- #
@@ -358,6 +544,12 @@ class ImpactResult:
         Mode, tau, zeta, zeta' at the end (for continuation).
     n_events : int
         Events (impacts and releases, transient included) computed.
+    v_tol : float
+        Chatter cut-off used [X1 omega].
+    scatter : dict or None
+        The driver scatter assumed (:class:`DriverScatter` ``info``; docs/physics.md#driver-scatter),
+        None for the periodic driver.  With scatter the impacts have no period, so ``regime`` is
+        ``irregular`` whenever there are impacts: the regime labels belong to the periodic run.
     """
 
     gamma: float
@@ -385,6 +577,7 @@ class ImpactResult:
     final_state: dict
     n_events: int
     v_tol: float = DEFAULT_V_TOL
+    scatter: dict | None = None
 
     @property
     def observed_cycles(self) -> int:
@@ -464,6 +657,8 @@ class ImpactResult:
         lim = max_impacts if max_impacts is not None else None
         d["impacts"] = self.impacts_list(lim)
         d["impacts_truncated"] = bool(lim is not None and n > lim)
+        if self.scatter is not None:
+            d["scatter"] = dict(self.scatter)
         return d
 
 
@@ -500,6 +695,7 @@ def simulate_dimless(
     samples_per_cycle: int = 256,
     trajectory_cycles: int | None = None,
     max_events: int = 50_000_000,
+    scatter: DriverScatter | None = None,
     _params: ImpactParams | None = None,
 ) -> ImpactResult:
     """Exact event-driven solution of the dimensionless impact model.
@@ -531,6 +727,12 @@ def simulate_dimless(
         Sample only the last this many cycles (default: all after the transient).
     max_events : int
         Upper bound on computed events (impacts and releases).
+    scatter : DriverScatter, optional
+        Per-forcing-cycle scatter of the driver (docs/physics.md#driver-scatter): in cycle ``k``
+        the driver acceleration is ``gain[k] s''(tau - shift[k])``.  The solution stays exact: each
+        cycle boundary restarts the closed-form flight from the continuous state (a boundary is
+        an event, not an impact; sticking ends there when the contact force changes sign).
+        None (default): the periodic driver, exactly as without this option.
 
     Returns
     -------
@@ -569,20 +771,27 @@ def simulate_dimless(
     period = 2.0 * math.pi * L
     invg = 0.0 if math.isinf(gamma) else 1.0 / float(gamma)
     eta_f = float(eta)
+    tau_end = 2.0 * math.pi * cycles
+    if scatter is not None:
+        scatter._check_cycles(int(cycles))
+        if initial is not None:
+            tau0, z0, u0 = (float(x) for x in initial)
+            _check_initial(initial, tau0, z0, u0, eta_f, tau_end)
+        kind, cyc, phase, tau, um, up, st, fin, bnd = _events_scattered(
+            a, n, p, invg, eta_f, float(restitution), float(v_tol), L, int(cycles), scatter, initial, max_events,
+        )
+        return _result(drv, gamma, eta_f, restitution, cycles, transient_cycles, kind, cyc, phase, tau, um, up, st,
+                       fin, v_tol, trajectory, samples_per_cycle, trajectory_cycles, initial, _params,
+                       scatter=scatter, boundaries=bnd)
     nsamp = max(64, int(32 * float(np.max(n)) * L))
     splits, signs = K.find_splits(a, n, p, invg, period, nsamp)
-
-    tau_end = 2.0 * math.pi * cycles
     kend = int(tau_end // period)
     tend = tau_end - kend * period
     if initial is None:
         mode, kper, t0, z0, u0 = K.MODE_STICK_DRIVE, 0, 0.0, 0.0, 0.0
     else:
         tau0, z0, u0 = (float(x) for x in initial)
-        if not (0.0 <= z0 <= eta_f) or not (0.0 <= tau0 < tau_end):
-            raise ParameterError(f"initial={initial} must have 0 <= zeta0 <= eta and 0 <= tau0 < 2 pi cycles")
-        if (z0 == 0.0 and u0 < 0.0) or (z0 == eta_f and u0 > 0.0):
-            raise ParameterError(f"initial={initial}: on a flank the relative velocity must point into the gap")
+        _check_initial(initial, tau0, z0, u0, eta_f, tau_end)
         kper = int(tau0 // period)
         t0 = tau0 - kper * period
         mode = K.MODE_FLIGHT
@@ -628,7 +837,26 @@ def simulate_dimless(
     phase[fix] -= two_pi
     cyc = kk * L + sub
     tau = kk * period + tt
+    fin = {"mode": int(mode), "tau": float(kper * period + t0), "zeta": float(z0), "zeta_dot": float(u0)}
+    return _result(drv, gamma, eta_f, restitution, cycles, transient_cycles, kind, cyc, phase, tau, um, up, st,
+                   fin, v_tol, trajectory, samples_per_cycle, trajectory_cycles, initial, _params)
 
+
+def _check_initial(initial, tau0, z0, u0, eta_f, tau_end) -> None:
+    if not (0.0 <= z0 <= eta_f) or not (0.0 <= tau0 < tau_end):
+        raise ParameterError(f"initial={initial} must have 0 <= zeta0 <= eta and 0 <= tau0 < 2 pi cycles")
+    if (z0 == 0.0 and u0 < 0.0) or (z0 == eta_f and u0 > 0.0):
+        raise ParameterError(f"initial={initial}: on a flank the relative velocity must point into the gap")
+
+
+def _result(drv, gamma, eta_f, restitution, cycles, transient_cycles, kind, cyc, phase, tau, um, up, st, fin,
+            v_tol, trajectory, samples_per_cycle, trajectory_cycles, initial, _params, *, scatter=None,
+            boundaries=None) -> ImpactResult:
+    """The :class:`ImpactResult` of an event list (cycle, phase and tau of every event given)."""
+    from . import _impact_kernels as K
+
+    two_pi = 2.0 * math.pi
+    invg = 0.0 if math.isinf(gamma) else 1.0 / float(gamma)
     is_imp = (kind == K.KIND_IMPACT_DRIVE) | (kind == K.KIND_IMPACT_BACK)
     rep = cyc >= transient_cycles
     sel = is_imp & rep
@@ -666,7 +894,10 @@ def simulate_dimless(
         c0 = transient_cycles if trajectory_cycles is None else max(transient_cycles, cycles - int(trajectory_cycles))
         ns = int(samples_per_cycle) * (cycles - c0)
         taus = two_pi * c0 + np.arange(ns + 1) * (two_pi / samples_per_cycle)
-        traj = _sample(drv, invg, eta_f, taus, kind, tau, up, st, initial)
+        if scatter is None:
+            traj = _sample(drv, invg, eta_f, taus, kind, tau, up, st, initial)
+        else:
+            traj = _sample_scattered(drv, scatter, invg, eta_f, taus, kind, tau, up, st, initial, boundaries)
     return ImpactResult(
         gamma=float(gamma), eta=eta_f, restitution=e, cycles=int(cycles), transient_cycles=int(transient_cycles),
         impact_tau=tau[sel], impact_cycle=cyc[sel], impact_phase_rad=phase[sel], impact_flank=flank,
@@ -677,9 +908,130 @@ def simulate_dimless(
         rattle_power_dimless=p_r,
         rattle_power_W=p_r * _params.power_scale_W if _params is not None else None,
         events=events, params=_params, driver=drv, trajectory=traj,
-        final_state={"mode": int(mode), "tau": float(kper * period + t0), "zeta": float(z0), "zeta_dot": float(u0)},
-        n_events=int(kind.size), v_tol=float(v_tol),
+        final_state=fin, n_events=int(kind.size), v_tol=float(v_tol),
+        scatter=None if scatter is None else dict(scatter.info),
     )
+
+
+def _events_scattered(a, n, p, invg, eta, e, vtol, L, cycles, scatter, initial, max_events):
+    """Event list of the scattered driver: the exact kernel restarted at every forcing-cycle boundary.
+
+    Cycle ``k`` runs the kernel on local time ``t`` in ``[0, 2 pi)`` with the driver
+    ``gain[k] s(2 pi k + t - shift[k])`` (amplitudes ``gain[k] a``, phases ``p + n (2 pi (k mod L) -
+    shift[k])``; ``n 2 pi L`` is a whole number of turns) and its own sign changes of the relative
+    acceleration; the state at the boundary (mode, gap, relative velocity) carries over unchanged.
+    Returns ``(kind, cycle, phase, tau, u-, u+, sticks, final_state, boundaries)``, the boundaries
+    as arrays ``(tau, mode, zeta, zeta')`` of the state at each cycle start after the first.
+    """
+    from . import _impact_kernels as K
+
+    two_pi = 2.0 * math.pi
+    nsamp = 64  # any count is exact (root-free certificates, else subdivision); few is fastest here
+    if initial is None:
+        mode, k0, t0, z0, u0 = K.MODE_STICK_DRIVE, 0, 0.0, 0.0, 0.0
+    else:
+        tau0, z0, u0 = (float(x) for x in initial)
+        k0 = int(tau0 // two_pi)
+        t0 = tau0 - k0 * two_pi
+        mode = K.MODE_FLIGHT
+    cap = int(min(max_events, max(1024, 8 * cycles + 64)))
+    kind = np.empty(cap, dtype=np.int8)
+    kk = np.empty(cap, dtype=np.int64)
+    tt = np.empty(cap)
+    um = np.empty(cap)
+    up = np.empty(cap)
+    st = np.empty(cap, dtype=np.bool_)
+    kc = np.empty(cap, dtype=np.int64)
+    nb = cycles - k0
+    b_mode = np.empty(nb, dtype=np.int64)
+    b_z = np.empty(nb)
+    b_u = np.empty(nb)
+    count = 0
+    for k in range(k0, cycles):
+        j = k % L
+        ak = a * scatter.gain[k]
+        pk = np.mod(p + n * (two_pi * j - scatter.shift[k]), two_pi)
+        splits, signs = K.find_splits(ak, n, pk, invg, two_pi, nsamp, True)
+        kper = 0
+        while True:
+            c_in = count
+            status, count, mode, kper, t0, z0, u0 = K.run_events(
+                ak, n, pk, invg, eta, e, vtol, splits, signs, two_pi,
+                mode, kper, t0, z0, u0, 1, 0.0, kind, kk, tt, um, up, st, count,
+            )
+            kc[c_in:count] = k
+            if status == K.STATUS_DONE:
+                break
+            if count >= max_events:
+                raise SolverError(
+                    f"more than max_events={max_events} events in {cycles} cycles "
+                    f"(1/gamma={invg}, eta={eta}, restitution={e}); raise max_events or v_tol"
+                )
+            new = int(min(max_events, 2 * kind.size))
+            kind, kk, tt, um, up, st, kc = (np.concatenate([x, np.empty(new - x.size, dtype=x.dtype)])
+                                             for x in (kind, kk, tt, um, up, st, kc))
+        b_mode[k - k0], b_z[k - k0], b_u[k - k0] = mode, z0, u0
+        t0 = 0.0
+    kind, kk, tt, um, up, st, kc = (x[:count] for x in (kind, kk, tt, um, up, st, kc))
+    cyc = kc + kk  # an event exactly at a cycle's end is the next cycle's, at phase 0
+    phase = tt.copy()
+    tau = two_pi * cyc + phase
+    fin = {"mode": int(mode), "tau": two_pi * cycles, "zeta": float(z0), "zeta_dot": float(u0)}
+    # state at the start of cycles k0+1 .. cycles-1 (the end of the previous one)
+    bt = two_pi * np.arange(k0 + 1, cycles)
+    bnd = (bt, b_mode[:-1], b_z[:-1], b_u[:-1])
+    return kind, cyc, phase, tau, um, up, st, fin, bnd
+
+
+def _sample_scattered(drv: Driver, scatter: DriverScatter, invg: float, eta: float, taus, kind, tau_ev, up, st,
+                      initial, boundaries) -> dict:
+    """Histories at ``taus`` of a scattered run: closed-form flight from the last event or cycle boundary."""
+    from . import _impact_kernels as K
+
+    two_pi = 2.0 * math.pi
+    if initial is None:
+        a_tau, a_z, a_u, a_m = [0.0], [0.0], [0.0], [1]
+    else:
+        a_tau, a_z, a_u, a_m = [float(initial[0])], [float(initial[1])], [float(initial[2])], [0]
+    k0 = int(a_tau[0] // two_pi)
+    is_drive = kind == K.KIND_IMPACT_DRIVE
+    is_back = kind == K.KIND_IMPACT_BACK
+    zpos = np.where(is_drive | (kind == K.KIND_RELEASE_DRIVE), 0.0, eta)
+    mode = np.zeros(kind.size, dtype=np.int64)
+    mode[is_drive & st] = 1
+    mode[is_back & st] = 2
+    u = np.where(st | ~(is_drive | is_back), 0.0, up)
+    bt, bm, bz, bu = boundaries
+    # anchors in time order; a boundary sorts before an event at the same tau (the event follows it)
+    A_tau = np.concatenate([a_tau, bt, tau_ev])
+    A_z = np.concatenate([a_z, bz, zpos])
+    A_u = np.concatenate([a_u, bu, u])
+    A_m = np.concatenate([a_m, np.where(bm == K.MODE_STICK_DRIVE, 1, np.where(bm == K.MODE_STICK_BACK, 2, 0)), mode])
+    pri = np.concatenate([[0], np.zeros(bt.size, dtype=np.int64), np.ones(tau_ev.size, dtype=np.int64)])
+    order = np.lexsort((pri, A_tau))
+    A_tau, A_z, A_u, A_m = A_tau[order], A_z[order], A_u[order], A_m[order]
+    idx = np.clip(np.searchsorted(A_tau, taus, side="right") - 1, 0, A_tau.size - 1)
+    t0 = A_tau[idx]
+    dt = taus - t0
+    # the anchor lies in the sample's cycle (every cycle start is an anchor): that cycle's driver
+    kc = np.clip(np.floor(taus / two_pi).astype(np.int64), k0, scatter.gain.size - 1)
+    g, d = scatter.gain[kc], scatter.shift[kc]
+
+    def sk(t):
+        return g * drv.s(t - d)
+
+    def dsk(t):
+        return g * drv.ds(t - d)
+
+    zeta = A_z[idx] + A_u[idx] * dt - (sk(taus) - sk(t0) - dsk(t0) * dt) - 0.5 * invg * dt**2
+    zdot = A_u[idx] - (dsk(taus) - dsk(t0)) - invg * dt
+    m = A_m[idx]
+    zeta = np.where(m == 1, 0.0, np.where(m == 2, eta, zeta))
+    zdot = np.where(m > 0, 0.0, zdot)
+    x1, v1, _ = scatter.motion(drv, taus, first_cycle=k0)
+    return {
+        "tau": taus, "x1": x1, "x2": x1 + zeta, "zeta": zeta, "zeta_dot": zdot, "v1": v1, "v2": v1 + zdot,
+    }
 
 
 def _sample(drv: Driver, invg: float, eta: float, taus, kind, tau_ev, up, st, initial) -> dict:
@@ -861,6 +1213,8 @@ def simulate(
     trajectory: bool = False,
     samples_per_cycle: int = 256,
     trajectory_cycles: int | None = None,
+    scatter_seed: int | tuple | None = None,
+    scatter_stream: int = 0,
 ) -> ImpactResult:
     """Impact model in physical form from a configuration.
 
@@ -880,6 +1234,12 @@ def simulate(
         Trajectory samples per forcing cycle.
     trajectory_cycles : int, optional
         Sample only the last this many cycles (default: all after the transient).
+    scatter_seed : int or tuple of int, optional
+        Apply the per-firing-period scatter of ``[impact.scatter]`` (docs/physics.md#driver-scatter)
+        drawn with this seed; None (default): the periodic steady state, on which the regime
+        labels, ``period_cycles`` and C_M / C_s are defined.
+    scatter_stream : int
+        Index of the cycle draws for the seed (one per simulated segment of one engine).
 
     Returns
     -------
@@ -893,8 +1253,11 @@ def simulate(
     icfg = cfg.impact
     cyc = icfg.cycles if cycles is None else cycles
     tr = icfg.transient_cycles if transient_cycles is None else transient_cycles
+    sc = None
+    if scatter_seed is not None and isinstance(cyc, (int, np.integer)) and cyc >= 1:
+        sc = scatter_from_config(cfg, int(cyc), seed=scatter_seed, stream=scatter_stream)
     return simulate_dimless(
         prm.gamma, prm.eta, prm.restitution, cycles=cyc, transient_cycles=tr, driver=prm.driver,
         v_tol=icfg.chatter_speed_tol, trajectory=trajectory, samples_per_cycle=samples_per_cycle,
-        trajectory_cycles=trajectory_cycles, _params=prm,
+        trajectory_cycles=trajectory_cycles, scatter=sc, _params=prm,
     )

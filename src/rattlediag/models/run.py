@@ -79,7 +79,8 @@ def finite_or_none(x) -> float | None:
     return x if math.isfinite(x) else None
 
 
-def run(cfg, model: str, *, speed_rpm: float | None = None, duration_s: float | None = None) -> ModelRun:
+def run(cfg, model: str, *, speed_rpm: float | None = None, duration_s: float | None = None,
+        scatter_seed: int | tuple | None = None, scatter_stream: int = 0) -> ModelRun:
     """Simulate one operating point with the impact or the driveline model.
 
     Parameters
@@ -93,6 +94,14 @@ def run(cfg, model: str, *, speed_rpm: float | None = None, duration_s: float | 
     duration_s : float, optional
         Observed time after the transient [s] (impact model: enough forcing cycles to cover
         it; default ``impact.cycles - impact.transient_cycles``; driveline: its own default).
+    scatter_seed : int or tuple of int, optional
+        Impact model: drive it with the per-firing-period scatter of ``[impact.scatter]`` drawn
+        with this seed (docs/physics.md#driver-scatter); the events are the scattered run's, while
+        ``regime`` and ``details['period_cycles']`` stay those of the periodic steady state (a
+        second, periodic run) and ``details['scatter']`` says what was assumed.  None (default),
+        all its sds 0, or the driveline model: no scatter (``details['scatter']`` None).
+    scatter_stream : int
+        Index of the cycle draws for the seed (one per simulated segment of one engine).
 
     Returns
     -------
@@ -118,17 +127,27 @@ def run(cfg, model: str, *, speed_rpm: float | None = None, duration_s: float | 
             prm = impact.physical_params(cfg, speed_rpm=speed)
             f = prm.omega_rad_s / (2.0 * math.pi)
             kw["cycles"] = cfg.impact.transient_cycles + max(1, int(math.ceil(duration_s * f - 1e-9)))
-        r = impact.simulate(cfg, speed_rpm=speed, **kw)
+        r = impact.simulate(cfg, speed_rpm=speed, scatter_seed=scatter_seed, scatter_stream=scatter_stream, **kw)
+        regime, period = r.regime, r.period_cycles
+        scat = None
+        if r.scatter is not None:  # the labels belong to the periodic steady state
+            r0 = impact.simulate_dimless(  # the same parameters, periodic driver
+                r.gamma, r.eta, r.restitution, cycles=r.cycles, transient_cycles=r.transient_cycles, driver=r.driver,
+                v_tol=r.v_tol, _params=r.params)
+            regime, period = r0.regime, r0.period_cycles
+            scat = {**r.scatter, "impacts_per_cycle": r.impacts_per_cycle,
+                    "impacts_per_cycle_periodic": r0.impacts_per_cycle,
+                    "rattle_power_W_periodic": float(r0.rattle_power_W or 0.0)}
         p = r.params
         return ModelRun(
-            model="impact", speed_rpm=speed, events=(r.events,), regime=r.regime,
+            model="impact", speed_rpm=speed, events=(r.events,), regime=regime,
             gamma=_finite(r.gamma), eta=_finite(r.eta), C_M=_finite(p.C_M), C_s=_finite(p.C_s),
             restitution=float(r.restitution), impacts_per_s=float(r.events.impacts_per_s),
             rattle_power_W=float(r.rattle_power_W or 0.0), rattle_power_dimless=float(r.rattle_power_dimless),
             power_scale_W=float(p.power_scale_W), t0_s=float(r.events.t_start_s),
             duration_s=float(r.events.duration_s),
-            details={"period_cycles": r.period_cycles, "impacts_per_cycle": r.impacts_per_cycle,
-                     "firing_frequency_Hz": p.omega_rad_s / (2 * math.pi)},
+            details={"period_cycles": period, "impacts_per_cycle": r.impacts_per_cycle,
+                     "firing_frequency_Hz": p.omega_rad_s / (2 * math.pi), "scatter": scat},
         )
     if model == "driveline":
         from . import driveline as dl

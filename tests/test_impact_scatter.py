@@ -72,13 +72,31 @@ def test_unit_scatter_through_the_restarting_solver_is_the_periodic_solution(gam
     assert np.max(np.abs(a.release_tau - b.release_tau), initial=0.0) < 1e-9
 
 
-def test_unit_scatter_of_the_engine_driver_is_the_periodic_solution():
-    prm = impact.physical_params(config.default(), speed_rpm=800.0)
+@pytest.mark.parametrize("intervals,period,rpm_unit,rpm_gain", [((), 1, 850.0, 650.0),
+                                                                  ((170.0, 190.0, 175.0, 185.0), 4, 800.0, 800.0)])
+def test_unit_scatter_of_the_engine_driver_is_the_periodic_solution(intervals, period, rpm_unit, rpm_gain):
+    """Also for a driver whose period spans several forcing cycles (uneven firing: L = 4), where each
+    cycle's driver is the period's piece (k mod L).  At operating points whose orbits are periodic
+    (checked): a chaotic orbit amplifies rounding tenfold per cycle (the default at 800 rpm)."""
+    cfg = config.replace(config.default(), "engine.firing_intervals_deg", intervals)
+    prm = impact.physical_params(cfg, speed_rpm=rpm_unit)
+    assert prm.driver.period_cycles == period
     kw = dict(cycles=200, transient_cycles=100, driver=prm.driver)
     a = impact.simulate_dimless(prm.gamma, prm.eta, prm.restitution, **kw)
+    assert a.period_cycles is not None
     b = impact.simulate_dimless(prm.gamma, prm.eta, prm.restitution, scatter=_unit(200), **kw)
     assert a.impact_tau.size == b.impact_tau.size > 0 and b.regime == a.regime
     assert np.max(np.abs(a.impact_tau - b.impact_tau)) < 1e-8
+    # and a constant gain is the rescaled run (v_tol scales with it)
+    g = 1.1
+    prm = impact.physical_params(cfg, speed_rpm=rpm_gain)
+    kw = dict(cycles=200, transient_cycles=100, driver=prm.driver)
+    c = impact.simulate_dimless(prm.gamma, prm.eta, prm.restitution, scatter=impact.DriverScatter(
+        np.full(200, g), np.zeros(200)), **kw)
+    d = impact.simulate_dimless(prm.gamma * g, prm.eta / g, prm.restitution, v_tol=impact.DEFAULT_V_TOL / g, **kw)
+    assert d.period_cycles is not None
+    assert c.impact_tau.size == d.impact_tau.size > 0
+    assert np.max(np.abs(c.impact_tau - d.impact_tau)) < 1e-8
 
 
 @pytest.mark.parametrize("g", [0.9, 1.15])

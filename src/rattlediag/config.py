@@ -587,6 +587,26 @@ class RenderConfig(_Section):
         ge=0, le=140,
     )
     seed: int = param(0, doc="seed for the engine-noise generator", ge=0)
+    engine_amplitude_sd: float = param(
+        0.03, doc="cycle-to-cycle standard deviation of each firing's engine-noise amplitude, relative [-] "
+        "[estimate: idle IMEP scatter of a few %] (docs/physics.md#engine-noise-scatter)", ge=0, le=0.5,
+    )
+    engine_imbalance_sd: float = param(
+        0.05, doc="standard deviation of the fixed cylinder-to-cylinder amplitude difference of the engine "
+        "noise, relative [-] [estimate]; puts lines at order 1 and the half orders", ge=0, le=0.5,
+    )
+    engine_timing_sd_deg: float = param(
+        0.7, doc="cycle-to-cycle standard deviation of each firing's combustion timing [deg CA] [estimate: "
+        "0.5-1 at idle]", ge=0, le=10,
+    )
+    speed_wander_sd: float = param(
+        1.0e-3, doc="standard deviation of the idle governor's relative speed wander [-] (measured on real "
+        "idle recordings: 8e-4..1.1e-3); the engine noise and the rattle's impacts follow the same crank", ge=0,
+        le=0.05,
+    )
+    speed_wander_band_Hz: tuple[float, ...] = param(
+        (0.1, 1.0), doc="band of the speed wander [Hz]: low, high [estimate]", gt=0, le=50,
+    )
     wav_format: str = param(
         "float", doc="WAV samples: 'float' (32-bit, 1.0 = 1 Pa) or 'pcm24' (24-bit, pa_per_unit in the sidecar)",
         choices=("float", "pcm24"),
@@ -595,6 +615,9 @@ class RenderConfig(_Section):
     def _check(self) -> None:
         if abs(self.sample_rate_Hz - round(self.sample_rate_Hz)) > 1e-9:
             raise ConfigError(f"render.sample_rate_Hz={self.sample_rate_Hz:g} must be a whole number of Hz for WAV")
+        b = self.speed_wander_band_Hz
+        if len(b) != 2 or not b[0] < b[1]:
+            raise ConfigError(f"render.speed_wander_band_Hz={list(b)} must be two frequencies, low < high [Hz]")
 
 
 @_dc

@@ -176,7 +176,7 @@ def write_render(path: str | Path, cfg, *, model: str | None = None, speed_rpm: 
     from ..levels import LeqMeter
     from ..models.run import run as run_model
     from ..prediction.calibration import calibration_from_config
-    from ..synthesis.engine_noise import EngineNoise, engine_noise_for
+    from ..synthesis.engine_noise import EngineNoise, EngineScatter, engine_noise_for
     from ..prediction.level import rattle_levels
     from ..synthesis.render import DEFAULT_BLOCK, iter_blocks, pulse_duration_of
     from ..synthesis.transfer import build_path
@@ -207,20 +207,24 @@ def write_render(path: str | Path, cfg, *, model: str | None = None, speed_rpm: 
                     scatter_seed=seed if model == "impact" else None)
     t0 = run.t0_s
     n_total = int(round(duration_s * fs))
-    rattle = iter_blocks(run.events, tpath, fs=fs, duration_s=duration_s, t0_s=t0, block=block)
     eng = None
+    events = run.events
     if engine_noise:
-        # the engine-noise model of the operating point, the same one predict compares the rattle with
-        eng = EngineNoise(engine_noise_for(cfg, speed_rpm=run.speed_rpm), fs=fs, seed=seed, t0_s=t0)
+        # the engine-noise model of the operating point, the same one predict compares the rattle with, with its
+        # cycle-to-cycle scatter and governor wander; the rattle's impacts ride the same wandering crank
+        eng = EngineNoise(engine_noise_for(cfg, speed_rpm=run.speed_rpm), fs=fs, seed=seed, t0_s=t0,
+                          scatter=EngineScatter.from_config(rc))
         lvl_eng = eng.spectrum.level_dBA
+        events = _on_crank(run.events, eng.speed_history)
+    rattle = iter_blocks(events, tpath, fs=fs, duration_s=duration_s, t0_s=t0, block=block)
     meter_r, meter_t = LeqMeter(fs), LeqMeter(fs)
     cal = calibration if calibration is not None else calibration_from_config(cfg)
     # the rattle's level from the same impulses through the same path (closed form per impact), and what
     # predict says with the calibration in use (the same number unless fitted constants are configured)
-    exp = rattle_levels(cfg, run.events, t0_s=t0, duration_s=duration_s, path=tpath)
+    exp = rattle_levels(cfg, events, t0_s=t0, duration_s=duration_s, path=tpath)
     predicted = exp.level_dBA if cal.source == "physical" else cal.level_dBA(exp.rattle_power_W)
-    n_imp = int(sum(int(np.sum((ev.t_s >= t0) & (ev.t_s < t0 + duration_s))) for ev in run.events))
-    ev0 = run.events[0] if run.events else None
+    n_imp = int(sum(int(np.sum((ev.t_s >= t0) & (ev.t_s < t0 + duration_s))) for ev in events))
+    ev0 = events[0] if events else None
     tc = pulse_duration_of(ev0) if ev0 is not None and len(ev0) else None
     n_loud = int(min(n_total, round(LOUDNESS_SPAN_S * fs))) if loudness else 0
     keep_r: list[np.ndarray] = []
@@ -264,7 +268,7 @@ def write_render(path: str | Path, cfg, *, model: str | None = None, speed_rpm: 
         parts = [x for x in (exp.level_dBA, lvl_eng if eng is not None else None) if x is not None]
         if parts:
             exp_total = 10 * math.log10(sum(10 ** (x / 10) for x in parts))
-        p_in = _housing_input_power(tpath, run.events, t0, duration_s)
+        p_in = _housing_input_power(tpath, events, t0, duration_s)
         sidecar = {
             "file": wav.name,
             "format": ("WAV, 32-bit float, mono; sound pressure in Pa (a sample of 1.0 is 1 Pa)"
@@ -302,7 +306,8 @@ def write_render(path: str | Path, cfg, *, model: str | None = None, speed_rpm: 
             "expected_level_dB": exp.level_dB,
             "predicted_level_dBA": predicted,
             "calibration": cal.to_dict(),
-            "engine_noise": None if eng is None else {**eng.describe(), "seed": seed},
+            "engine_noise": None if eng is None else {**eng.describe(), "seed": seed,
+                                                      "rattle_on_engine_crank": eng.speed_history is not None},
             # what the impact model's driver assumed: per-firing scatter (sds, seed, pattern) or None (periodic)
             "driver_scatter": run.details.get("scatter"),
             "expected_total_level_dBA": exp_total,
@@ -322,6 +327,17 @@ def write_render(path: str | Path, cfg, *, model: str | None = None, speed_rpm: 
         }
         Path(tmp_json).write_text(json_dumps(sidecar) + "\n", encoding="utf-8")
     return sidecar
+
+
+def _on_crank(events, history):
+    """The impacts moved onto the wandering crank: an impact the model has at nominal crank angle theta
+    happens when the engine of ``history`` (:class:`rattlediag.synthesis.engine_noise.SpeedHistory`) reaches
+    theta (None: unchanged)."""
+    import dataclasses
+
+    if history is None:
+        return events
+    return [dataclasses.replace(ev, t_s=history.warp(ev.t_s)) for ev in events]
 
 
 def _housing_input_power(path, events, t0, duration_s):

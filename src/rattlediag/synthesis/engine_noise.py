@@ -68,6 +68,8 @@ __all__ = [
     "engine_noise_spectrum",
     "engine_noise_for",
     "nominal_band_Hz",
+    "EngineScatter",
+    "SpeedHistory",
     "EngineNoise",
     "engine_noise",
 ]
@@ -232,6 +234,10 @@ class EngineNoiseSpectrum:
         Set when the spectrum was scaled to a given level (its shape kept).
     source : str
         What the pressure came from.
+    firing_phases : tuple of float
+        Crank positions of the firings' combustion events (one cylinder's pressure maximum at each
+        cylinder's firing angle) as fractions of the engine cycle from the gas-exchange TDC of cylinder 1,
+        increasing (empty: even firing assumed by :class:`EngineNoise`).
     """
 
     speed_rpm: float
@@ -253,6 +259,7 @@ class EngineNoiseSpectrum:
     firing_orders_dBA: float
     scaled_to_dBA: float | None
     source: str
+    firing_phases: tuple = ()
 
     def band_levels(self, f_min_Hz: float = 20.0, f_max_Hz: float = 20000.0) -> tuple[np.ndarray, np.ndarray]:
         """Nominal centres [Hz] and Z-weighted total band levels [dB] within ``[f_min_Hz, f_max_Hz]``.
@@ -360,6 +367,13 @@ def engine_noise_spectrum(ecfg, *, speed_rpm: float | None = None, distance_m: f
     exact = third_octave_centres_hz(20.0, 20000.0)
     bc = _band_sum(f, ms_comb, exact)
     bm = _band_sum(f, ms_fire, exact) + _band_sum(fm_grid - 0.5, psd, exact)  # 1 Hz bins [f-1/2, f+1/2)
+    # where each firing's combustion sits in the cycle: one cylinder's pressure maximum, at every firing angle
+    mg = 4096
+    zz = np.zeros(mg // 2 + 1, dtype=complex)
+    kk = k[k < mg // 2].astype(int)
+    zz[kk] = P1[: kk.size]
+    theta_pk = float(np.argmax(np.fft.irfft(zz, n=mg))) / mg
+    fphases = tuple(float(v) for v in np.sort(np.mod(phis / L + theta_pk, 1.0)))
     src = f"pressure trace {ecfg.pressure_trace_csv}" if ecfg.pressure_trace_csv else (
         f"indicator diagram (lambda_p {ecfg.pressure_rise_ratio:g}, rho {ecfg.pre_expansion_ratio:g})")
     return EngineNoiseSpectrum(
@@ -370,7 +384,7 @@ def engine_noise_spectrum(ecfg, *, speed_rpm: float | None = None, distance_m: f
         level_dBA=float(_db(np.sum((ms_comb + ms_fire) * wa) + np.sum(psd * wa_grid))),
         combustion_dBA=float(_db(np.sum(ms_comb * wa))),
         mechanical_dBA=float(_db(np.sum(psd * wa_grid))), firing_orders_dBA=float(_db(np.sum(ms_fire * wa))),
-        scaled_to_dBA=None if level_dBA is None else float(level_dBA), source=src,
+        scaled_to_dBA=None if level_dBA is None else float(level_dBA), source=src, firing_phases=fphases,
     )
 
 
@@ -396,16 +410,188 @@ def engine_noise_for(cfg, *, speed_rpm: float | None = None) -> EngineNoiseSpect
                                  level_dBA=lvl if lvl > 0 else None)
 
 
+COMBUSTION_AMPLITUDE_SD = 0.03
+"""Cycle-to-cycle standard deviation of each firing's combustion-noise amplitude, relative [-] [estimate: the
+peak-pressure / IMEP coefficient of variation of a diesel at idle is a few per cent]."""
+
+CYLINDER_IMBALANCE_SD = 0.05
+"""Standard deviation of the fixed cylinder-to-cylinder amplitude difference, relative [-] [estimate: injector
+delivery and compression differences of a few per cent at idle; it puts energy at order 1 and the half orders
+(docs/physics.md#scatter), well below the firing order here: the strong half orders of real idle recordings
+(docs/physics.md#real-recordings) come mostly from exhaust pulses and the valve train, which the model does not
+have]."""
+
+COMBUSTION_TIMING_SD_DEG = 0.7
+"""Cycle-to-cycle standard deviation of the combustion timing [deg CA] [estimate: 0.5-1 deg CA at idle]."""
+
+SPEED_WANDER_SD = 1.0e-3
+"""Standard deviation of the idle governor's relative speed deviation [-], [measured: the coherent sub-second
+wander of the order lines of real idle recordings, 8e-4..1.1e-3 (benchmarks/rig_cues.py, session 4); machine
+rigs <= 2.6e-4]."""
+
+SPEED_WANDER_BAND_HZ = (0.1, 1.0)
+"""Band of the speed wander [Hz] [estimate: an idle governor's sub-second hunting; the measured wander above is
+sub-second]."""
+
+_WANDER_COMPONENTS = 64
+_WANDER_GRID_S = 0.005  # the lag is computed on this absolute time grid and interpolated to the samples
+_DRAW_CHUNK = 256  # engine cycles per chunk of per-firing draws (the draws do not depend on the block size)
+
+
+@dataclass(frozen=True)
+class EngineScatter:
+    """Cycle-to-cycle and cylinder-to-cylinder scatter of the engine sound, and the governor's speed wander.
+
+    Attributes
+    ----------
+    amplitude_sd : float
+        Cycle-to-cycle standard deviation of each firing's amplitude, relative [-].
+    imbalance_sd : float
+        Standard deviation of the fixed per-cylinder amplitude difference, relative [-] (drawn once per
+        cylinder from the seed, its mean over the cylinders removed).
+    timing_sd_deg : float
+        Cycle-to-cycle standard deviation of each firing's timing [deg CA] (a Gaussian, clipped at 4 sd).
+    wander_sd : float
+        Standard deviation of the relative speed deviation [-].
+    wander_band_Hz : (float, float)
+        Band of the speed deviation [Hz] (flat spectrum inside).
+    """
+
+    amplitude_sd: float = COMBUSTION_AMPLITUDE_SD
+    imbalance_sd: float = CYLINDER_IMBALANCE_SD
+    timing_sd_deg: float = COMBUSTION_TIMING_SD_DEG
+    wander_sd: float = SPEED_WANDER_SD
+    wander_band_Hz: tuple = SPEED_WANDER_BAND_HZ
+
+    def __post_init__(self):
+        for name in ("amplitude_sd", "imbalance_sd", "timing_sd_deg", "wander_sd"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0):
+                raise ParameterError(f"{name}={v!r} must be >= 0", param=name)
+        if self.amplitude_sd > 0.5 or self.imbalance_sd > 0.5 or self.timing_sd_deg > 10 or self.wander_sd > 0.05:
+            raise ParameterError(f"engine scatter {self!r} out of range (amplitude, imbalance <= 0.5, timing <= "
+                                 "10 deg CA, wander <= 0.05)")
+        lo, hi = (float(v) for v in self.wander_band_Hz)
+        if not (0 < lo < hi <= 50):
+            raise ParameterError(f"wander_band_Hz={self.wander_band_Hz!r} must be 0 < low < high <= 50 Hz",
+                                 param="wander_band_Hz")
+
+    @classmethod
+    def none(cls) -> "EngineScatter":
+        """No scatter: a perfectly periodic engine at a steady speed (the noise of rattlediag <= session 6)."""
+        return cls(amplitude_sd=0.0, imbalance_sd=0.0, timing_sd_deg=0.0, wander_sd=0.0)
+
+    @classmethod
+    def from_config(cls, rc) -> "EngineScatter":
+        """The scatter of a ``[render]`` section (:class:`rattlediag.config.RenderConfig`)."""
+        return cls(amplitude_sd=rc.engine_amplitude_sd, imbalance_sd=rc.engine_imbalance_sd,
+                   timing_sd_deg=rc.engine_timing_sd_deg, wander_sd=rc.speed_wander_sd,
+                   wander_band_Hz=tuple(rc.speed_wander_band_Hz))
+
+    @property
+    def per_firing(self) -> bool:
+        """Whether any firing differs from the others (amplitude, imbalance or timing)."""
+        return self.amplitude_sd > 0 or self.imbalance_sd > 0 or self.timing_sd_deg > 0
+
+    def to_dict(self) -> dict:
+        """JSON-ready (what the render assumed)."""
+        return {"amplitude_sd": self.amplitude_sd, "cylinder_imbalance_sd": self.imbalance_sd,
+                "timing_sd_deg": self.timing_sd_deg, "speed_wander_sd": self.wander_sd,
+                "speed_wander_band_Hz": [float(v) for v in self.wander_band_Hz]}
+
+
+class SpeedHistory:
+    """The idle governor's speed wander: a band-limited random relative speed deviation and its crank angle.
+
+    ``eps(t) = sum_i A_i cos(2 pi f_i t + phi_i)``, ``K`` = 64 components with frequencies drawn uniformly in the
+    band (a flat spectrum; the sum of many is close to Gaussian) and ``A_i = sd sqrt(2/K)``, so the long-time
+    standard deviation is ``sd`` exactly.  The engine's crank angle is that of a steady engine at the
+    "crank time" ``t + lag(t)``, ``lag(t) = int_0^t eps`` (closed form), so the wander is defined for any time and
+    streams without a duration.
+
+    Parameters
+    ----------
+    sd : float
+        Standard deviation of the relative speed deviation [-].
+    band_Hz : (float, float)
+        Band [Hz].
+    seed : int
+        Seed of the frequencies and phases.
+    """
+
+    def __init__(self, sd: float, band_Hz=SPEED_WANDER_BAND_HZ, *, seed: int = 0):
+        self.sd = float(sd)
+        self.band_Hz = (float(band_Hz[0]), float(band_Hz[1]))
+        rng = np.random.default_rng([int(seed), 0x5EED, 1])
+        k = _WANDER_COMPONENTS
+        self.f_Hz = rng.uniform(self.band_Hz[0], self.band_Hz[1], k)
+        self.phase = rng.uniform(0.0, 2.0 * math.pi, k)
+        self.amp = np.full(k, self.sd * math.sqrt(2.0 / k))
+
+    def eps(self, t) -> np.ndarray:
+        """Relative speed deviation at times ``t`` [s] [-]."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        return np.cos(2.0 * math.pi * t[:, None] * self.f_Hz + self.phase) @ self.amp
+
+    def _lag_exact(self, t) -> np.ndarray:
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        w = 2.0 * math.pi * self.f_Hz
+        return (np.sin(w * t[:, None] + self.phase) - np.sin(self.phase)) @ (self.amp / w)
+
+    def lag(self, t) -> np.ndarray:
+        """``int_0^t eps`` [s] at times ``t`` (increasing; computed on an absolute 5 ms grid and
+        interpolated linearly: error below 1e-7 s for a wander of 1e-3 up to 1 Hz)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        if self.sd == 0 or t.size == 0:
+            return np.zeros(t.size)
+        g0 = math.floor(float(t[0]) / _WANDER_GRID_S)
+        g1 = math.ceil(float(t[-1]) / _WANDER_GRID_S)
+        tg = np.arange(g0, g1 + 1) * _WANDER_GRID_S
+        return np.interp(t, tg, self._lag_exact(tg))
+
+    def warp(self, t_nominal) -> np.ndarray:
+        """Times [s] at which the wandering engine reaches the crank angle a steady engine has at ``t_nominal``
+        (solves ``t + lag(t) = t_nominal``; fixed point, 6 steps, error below 1e-12 s for a wander of 1e-3)."""
+        tn = np.asarray(t_nominal, dtype=float)
+        if self.sd == 0 or tn.size == 0:
+            return tn.copy()
+        t = tn.copy()
+        flat = t.reshape(-1)
+        for _ in range(6):
+            flat = tn.reshape(-1) - self._lag_exact(flat)
+        return flat.reshape(tn.shape)
+
+    def describe(self) -> dict:
+        """JSON-ready."""
+        return {"speed_wander_sd": self.sd, "speed_wander_band_Hz": list(self.band_Hz),
+                "components": int(self.f_Hz.size)}
+
+
+def _smooth_step(x: np.ndarray) -> np.ndarray:
+    """0 below -1, 1 above 1, ``(1 + sin(pi x / 2)) / 2`` between (a raised-cosine crossfade)."""
+    return 0.5 * (1.0 + np.sin(0.5 * math.pi * np.clip(x, -1.0, 1.0)))
+
+
 class EngineNoise:
     """Generator of the engine noise of an :class:`EngineNoiseSpectrum`, in blocks.
 
     The mechanical noise is seeded Gaussian noise through a linear-phase FIR of its PSD (4097 taps,
     overlap-add across blocks); its band levels scatter by about 0.1-0.3 dB over a few seconds.
-    The lines (combustion and firing orders): one engine cycle is tabulated (inverse FFT of the line spectrum; each mechanical line gets
-    a seeded random sign of quadrature to the combustion line at its frequency, so their powers
-    add exactly) on a grid at least 8 times finer than the lines need, and
-    read out periodically with linear interpolation at the sample times (error below 0.01 dB
-    up to 8 kHz).  Lines at or above 0.45 ``fs`` are left out.
+    The lines (combustion and firing orders): one engine cycle is tabulated (inverse FFT of the line spectrum;
+    each mechanical line gets a seeded random sign of quadrature to the combustion line at its frequency, so
+    their powers add exactly) on a grid at least 8 times finer than the lines need, and read with linear
+    interpolation at the crank position of each sample (error below 0.01 dB up to 8 kHz).  Lines at or above
+    0.45 ``fs`` are left out.
+
+    Scatter (:class:`EngineScatter`, docs/physics.md#engine-noise): the crank follows a :class:`SpeedHistory`
+    (governor wander).  With per-firing scatter the tabulated cycle is cut into one unit per firing (the cycle
+    times a raised-cosine partition of unity whose crossfades sit half-way between firings, a quarter of the
+    shortest firing interval wide; the units add up to the cycle exactly) and each firing's unit is
+    overlap-added at its own crank angle (jitter ``timing_sd_deg``) with its own amplitude
+    ``(1 + b_cyl + amplitude_sd z) / sqrt(1 + mean(b^2) + amplitude_sd^2)`` (clipped at 0), whose mean square is
+    one: the expected band levels are those of the spectrum; the cylinder terms ``b_cyl`` put lines at
+    order 1 and the half orders, proportional to the imbalance.  With no scatter the cycle is read out
+    periodically, as before.
 
     Parameters
     ----------
@@ -416,7 +602,7 @@ class EngineNoise:
     fs : float
         Sample rate [Hz].
     seed : int
-        Seed of the mechanical phases.
+        Seed of the mechanical phases (and, separately, of the scatter and the wander).
     t0_s : float
         Time of the first sample [s] (t = 0: gas-exchange TDC of cylinder 1, as the models).
     speed_rpm : float, optional
@@ -429,11 +615,19 @@ class EngineNoise:
         Scale the model's spectrum to this A-weighted level [dB(A)]; None: the model.
     distance_m : float
         Listener distance [m] (with ``spectrum=None``).
+    scatter : EngineScatter, optional
+        Scatter and wander; default ``EngineScatter()`` (the physical defaults); ``EngineScatter.none()`` for a
+        perfectly periodic engine.
+    cylinder_factors : sequence of float, optional
+        Fixed relative amplitude of each firing of the cycle (in firing sequence, starting at the first firing
+        after the gas-exchange TDC of cylinder 1), replacing the drawn imbalance (then ``1 + b_cyl`` = these,
+        not normalised).
     """
 
     def __init__(self, spectrum: EngineNoiseSpectrum | None = None, *, fs: float, seed: int = 0,
                  t0_s: float = 0.0, speed_rpm: float | None = None, engine=None, cylinders: int | None = None,
-                 strokes: int | None = None, level_dBA: float | None = None, distance_m: float = 1.0):
+                 strokes: int | None = None, level_dBA: float | None = None, distance_m: float = 1.0,
+                 scatter: EngineScatter | None = None, cylinder_factors=None):
         if not (math.isfinite(fs) and fs > 0):
             raise ParameterError(f"fs={fs!r} must be > 0")
         if spectrum is None:
@@ -445,6 +639,7 @@ class EngineNoise:
         self.fs = float(fs)
         self.t0 = float(t0_s)
         self.seed = int(seed)
+        self.scatter = EngineScatter() if scatter is None else scatter
         keep = spectrum.frequencies_Hz < 0.45 * fs
         f = spectrum.frequencies_Hz[keep]
         rng = np.random.default_rng(seed)
@@ -468,6 +663,80 @@ class EngineNoise:
         self._wave = np.concatenate([wave, wave[:1]])
         self._m = m
         self.n_done = 0
+        sc = self.scatter
+        self.speed_history = SpeedHistory(sc.wander_sd, sc.wander_band_Hz, seed=seed) if sc.wander_sd > 0 else None
+        self._events = sc.per_firing or cylinder_factors is not None
+        self._setup_firings(cylinder_factors)
+
+    def _setup_firings(self, cylinder_factors) -> None:
+        """Per-firing units of the tabulated cycle, the cylinder factors and the amplitude normalisation."""
+        sp = self.spectrum
+        n_fire = max(1, int(round(sp.firing_frequency_Hz / sp.cycle_frequency_Hz)))
+        ph = np.asarray(sp.firing_phases if sp.firing_phases else np.mod(np.arange(n_fire) / n_fire + 0.5, 1.0))
+        ph = np.sort(np.mod(ph, 1.0))
+        self.firing_phases = ph
+        nf = ph.size
+        nxt = np.concatenate([ph[1:], ph[:1] + 1.0])
+        hi_b = 0.5 * (ph + nxt)  # boundary after each firing
+        lo_b = np.concatenate([hi_b[-1:] - 1.0, hi_b[:-1]])  # boundary before it
+        w = 0.25 * float(np.min(nxt - ph))
+        self._crossfade = w
+        m = self._m
+        base = self._wave[:-1]
+        self._units = []
+        for j in range(nf):
+            s0 = int(math.floor((lo_b[j] - w) * m))
+            s1 = int(math.ceil((hi_b[j] + w) * m))
+            g = np.arange(s0, s1 + 1)
+            u = g / m
+            win = _smooth_step((u - lo_b[j]) / w) - _smooth_step((u - hi_b[j]) / w)
+            self._units.append((s0, base[np.mod(g, m)] * win))
+        sc = self.scatter
+        if cylinder_factors is not None:
+            fac = np.asarray(cylinder_factors, dtype=float)
+            if fac.shape != (nf,) or not np.all(np.isfinite(fac)) or np.any(fac < 0):
+                raise ParameterError(f"cylinder_factors={cylinder_factors!r} must be {nf} values >= 0",
+                                     param="cylinder_factors")
+            self.cylinder_factors = fac
+            self._norm = 1.0
+        else:
+            b = np.random.default_rng([self.seed, 0x5EED, 2]).normal(0.0, sc.imbalance_sd, nf)
+            b = b - b.mean() if nf > 1 else np.zeros(1)
+            self.cylinder_factors = 1.0 + b
+            self._norm = math.sqrt(1.0 + float(np.mean(b * b)) + sc.amplitude_sd**2)
+        self._tmax = 4.0 * sc.timing_sd_deg / self.spectrum_cycle_deg()  # largest timing offset [cycles]
+        self._draws: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+    def spectrum_cycle_deg(self) -> float:
+        """Crank angle of one engine cycle [deg] (720 four-stroke, 360 two-stroke)."""
+        sp = self.spectrum
+        return 360.0 * sp.speed_rpm / 60.0 / sp.cycle_frequency_Hz
+
+    def firing_draws(self, cycle: int) -> tuple[np.ndarray, np.ndarray]:
+        """Amplitude factors [-] and timing offsets [engine cycles] of the firings of engine cycle ``cycle``
+        (cycle 0 starts at t = 0), in firing sequence; the same whatever the block size."""
+        ch = cycle // _DRAW_CHUNK
+        if ch not in self._draws:
+            if len(self._draws) > 4:
+                self._draws.clear()
+            sc = self.scatter
+            nf = self.firing_phases.size
+            r = np.random.default_rng([self.seed, 0x5EED, 3, ch + (1 << 40)])
+            za = r.standard_normal((_DRAW_CHUNK, nf))
+            zt = np.clip(r.standard_normal((_DRAW_CHUNK, nf)), -4.0, 4.0)
+            amp = np.maximum((self.cylinder_factors + sc.amplitude_sd * za) / self._norm, 0.0)
+            dly = zt * (sc.timing_sd_deg / self.spectrum_cycle_deg())
+            self._draws[ch] = (amp, dly)
+        amp, dly = self._draws[ch]
+        i = cycle - ch * _DRAW_CHUNK
+        return amp[i], dly[i]
+
+    def crank_cycles(self, t) -> np.ndarray:
+        """Crank position [engine cycles since t = 0] at times ``t`` [s], along the speed history."""
+        t = np.asarray(t, dtype=float)
+        if self.speed_history is None:
+            return t * self.f_cyc
+        return self.f_cyc * (t + self.speed_history.lag(t))
 
     def block(self, n: int) -> np.ndarray:
         """The next ``n`` samples [Pa].
@@ -479,10 +748,41 @@ class EngineNoise:
         """
         t = self.t0 + (self.n_done + np.arange(n)) / self.fs
         self.n_done += n
-        x = np.mod(t * self.f_cyc, 1.0) * self._m
-        i = np.minimum(x.astype(np.int64), self._m - 1)
-        frac = x - i
-        return self._wave[i] * (1.0 - frac) + self._wave[i + 1] * frac + self._noise(n)
+        u = self.crank_cycles(t)
+        if self._events:
+            lines = self._overlap_add(u)
+        else:
+            x = np.mod(u, 1.0) * self._m
+            i = np.minimum(x.astype(np.int64), self._m - 1)
+            frac = x - i
+            lines = self._wave[i] * (1.0 - frac) + self._wave[i + 1] * frac
+        return lines + self._noise(n)
+
+    def _overlap_add(self, u: np.ndarray) -> np.ndarray:
+        out = np.zeros(u.size)
+        if u.size == 0:
+            return out
+        m = self._m
+        um = u * m
+        for j, (s0, unit) in enumerate(self._units):
+            ln = unit.size
+            c_lo = int(math.floor((um[0] - s0 - ln) / m - self._tmax)) - 1
+            c_hi = int(math.floor((um[-1] - s0) / m + self._tmax)) + 1
+            for c in range(c_lo, c_hi + 1):
+                amp, dly = self.firing_draws(c)
+                a = amp[j]
+                if a == 0.0:
+                    continue
+                start = (c + dly[j]) * m + s0
+                i0 = int(np.searchsorted(um, start, side="left"))
+                i1 = int(np.searchsorted(um, start + ln - 1, side="left"))
+                if i1 <= i0:
+                    continue
+                x = um[i0:i1] - start
+                ii = x.astype(np.int64)
+                fr = x - ii
+                out[i0:i1] += a * (unit[ii] * (1.0 - fr) + unit[ii + 1] * fr)
+        return out
 
     def _noise(self, n: int) -> np.ndarray:
         if not self._primed:  # run the filter in, so that the first sample is already stationary
@@ -519,8 +819,9 @@ class EngineNoise:
             yield self.block(min(block, n_total - b0))
 
     def describe(self) -> dict:
-        """JSON-ready description (the spectrum's levels and bands, the seed)."""
-        return {**self.spectrum.to_dict(), "seed": self.seed}
+        """JSON-ready description (the spectrum's levels and bands, the seed, the scatter assumed)."""
+        return {**self.spectrum.to_dict(), "seed": self.seed, "scatter": self.scatter.to_dict(),
+                "cylinder_factors": [float(v) for v in self.cylinder_factors]}
 
 
 def _psd_fir(f_Hz: np.ndarray, psd: np.ndarray, fs: float, n_taps: int = 4097) -> np.ndarray:
@@ -549,7 +850,7 @@ def _engine_for(engine, cylinders: int | None, strokes: int | None):
 
 def engine_noise(*, speed_rpm: float, fs: float, duration_s: float, engine=None, cylinders: int | None = None,
                  strokes: int | None = None, level_dBA: float | None = None, distance_m: float = 1.0,
-                 seed: int = 0, t0_s: float = 0.0) -> np.ndarray:
+                 seed: int = 0, t0_s: float = 0.0, scatter: EngineScatter | None = None) -> np.ndarray:
     """Engine noise [Pa] of ``duration_s`` seconds.
 
     With ``engine`` given: the engine-noise model of this module (:func:`engine_noise_spectrum`,
@@ -580,6 +881,9 @@ def engine_noise(*, speed_rpm: float, fs: float, duration_s: float, engine=None,
         Seed of the phases and the noise.
     t0_s : float
         Time of the first sample [s].
+    scatter : EngineScatter, optional
+        Scatter and speed wander of the model (default: :class:`EngineScatter`'s physical defaults); not used by
+        the legacy masker.
 
     Returns
     -------
@@ -596,7 +900,7 @@ def engine_noise(*, speed_rpm: float, fs: float, duration_s: float, engine=None,
                              strokes=4 if strokes is None else int(strokes), fs=fs, level_dBA=level_dBA,
                              seed=seed, t0_s=t0_s).block(n)
     spec = engine_noise_spectrum(engine, speed_rpm=speed_rpm, distance_m=distance_m, level_dBA=level_dBA)
-    return EngineNoise(spec, fs=fs, seed=seed, t0_s=t0_s).block(n)
+    return EngineNoise(spec, fs=fs, seed=seed, t0_s=t0_s, scatter=scatter).block(n)
 
 
 class _LegacyMasker:

@@ -7,8 +7,9 @@ at about 4 kHz; the upper edge at 0.4 fs below 20 kHz sampling) and the 50th, 90
 it in dB over its 10th.  A real idle engine's envelope is nearly that of Gaussian noise; combustion bursts that stand
 far out of their floor are what the impact detector may take for impacts.  Signals: every real engine recording in
 ``../shared/data/real`` (skipped when absent), ``testing.synth.random_case`` negatives (the training's synthetic
-engines), ``testing.synth.engine_signal`` with its defaults (the detector tests' engine), and the default render's
-engine noise at 800 rpm (the render minus the same render without engine noise).
+engines), ``testing.synth.engine_signal`` with its defaults (the detector tests' engine), and the render's engine
+noise (``EngineNoise`` of the default configuration, 2 x 6 s at 16 kHz) at 600-1200 rpm, periodic (every scatter 0,
+the render before session 7) and with its default cycle-to-cycle scatter and wander (docs/physics.md#engine-noise-scatter).
 
 Session 5: real recordings 9-12 dB at the 99th percentile; random_case 26-37 dB before its floor was raised to 1-4x
 the combustion RMS, 10-18 dB after; engine_signal's default 33 dB; the render's engine noise 23 dB
@@ -18,10 +19,6 @@ the combustion RMS, 10-18 dB after; engine_signal's default 33 dB; the render's 
 from __future__ import annotations
 
 import argparse
-import tempfile
-import warnings
-from pathlib import Path
-
 import numpy as np
 
 PERCENTILES = (10, 50, 90, 99, 99.9)
@@ -66,22 +63,17 @@ def main(argv=None) -> int:
     print(_row("random_case negatives, largest p99 case", r[np.argmax(r[:, 2])]))
     s = engine_signal(fs=16000.0, duration_s=4.0, rpm=800.0, combustion_Pa=0.05, seed=21)
     print(_row("engine_signal (defaults, 800 rpm)", spread_dB(s.p, s.fs)))
-    from typer.testing import CliRunner
+    from rattlediag import config
+    from rattlediag.synthesis.engine_noise import EngineNoise, EngineScatter, engine_noise_for
 
-    from rattlediag.cli import app
-
-    with tempfile.TemporaryDirectory() as d, warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        run = CliRunner()
-        for name, extra in (("with", []), ("alone", ["--no-engine-noise"])):
-            res = run.invoke(app, ["render", "-o", str(Path(d) / f"{name}.wav"), "--duration", "6",
-                                   "--sample-rate", "16000", *extra])
-            if res.exit_code != 0:
-                print(f"render failed: {res.output.strip()}")
-                return 1
-        y, fs = sf.read(str(Path(d) / "with.wav"))
-        z, _ = sf.read(str(Path(d) / "alone.wav"))
-        print(_row("render: default engine noise at 800 rpm", spread_dB(y - z, fs)))
+    # the render's engine noise itself (what `render` mixes; the rattle of a render with engine noise now rides
+    # the wandering crank, so "render minus the same render without engine noise" would keep rattle residue)
+    cfg = config.default()
+    for rpm in (600.0, 800.0, 1000.0, 1200.0):
+        spec = engine_noise_for(cfg, speed_rpm=rpm)
+        for name, sc in (("periodic", EngineScatter.none()), ("scatter", EngineScatter())):
+            v = [spread_dB(EngineNoise(spec, fs=16000.0, seed=seed, scatter=sc).block(96000), 16000.0) for seed in (3, 4)]
+            print(_row(f"render engine noise {rpm:.0f} rpm, {name}", np.mean(v, axis=0)))
     return 0
 
 

@@ -4,7 +4,10 @@ The generator is independent of :mod:`rattlediag.synthesis` (it is the
 detector's own ground truth): engine orders on a known speed profile, combustion
 noise bursts at every firing, optional knock (short ringing bursts at random
 firings), broadband background noise and, for rattle, impact pulses at
-firing-locked crank-angle phases sent through a few damped housing modes.
+firing-locked crank-angle phases sent through a few damped housing modes.  As a real
+idle engine (docs/physics.md#engine-noise-scatter), by default each firing has its own
+combustion timing, the cylinders differ (half orders) and the governor's speed wanders
+(the crank, and with it the orders, the firings and the rattle, follows it).
 
 Split used for tuning and testing the rattle classifier (see
 :mod:`rattlediag.testing.training`): :func:`random_case` with seeds 0..399 is the
@@ -46,6 +49,10 @@ class EngineSignal:
         The generator parameters.
     rattle_p : ndarray, shape (n,) or None
         The rattle part of ``p`` alone [Pa] (None without rattle).
+    firing_times_s : ndarray or None
+        Times of the combustion events [s] (the firings with their timing jitter).
+    cylinder_factors : ndarray or None
+        Relative strength of each cylinder's firing (in firing sequence; 1 + imbalance, minus the misfire).
     """
 
     p: np.ndarray
@@ -58,6 +65,8 @@ class EngineSignal:
     params: dict = field(default_factory=dict)
     rattle_p: np.ndarray | None = None
     """The rattle part of ``p`` alone [Pa] (None without rattle)."""
+    firing_times_s: np.ndarray | None = None
+    cylinder_factors: np.ndarray | None = None
 
 
 # (frequency [Hz], damping ratio, relative weight) of the synthetic housing: the transfer-path modes the
@@ -79,6 +88,21 @@ def _modes_filter(impulses: np.ndarray, fs: float, modes, rng) -> np.ndarray:
         wd = w * math.sqrt(1 - zeta * zeta)
         out += a * lfilter([0.0, r * math.sin(wd)], [1.0, -2 * r * math.cos(wd), r * r], impulses)
     return out
+
+
+def _wander_lag(t: np.ndarray, sd: float, band_Hz, rng) -> tuple[np.ndarray, np.ndarray]:
+    """A governor's speed wander: ``eps(t)`` (relative speed deviation, 64 cosines at frequencies uniform in the
+    band, long-time sd ``sd``) and its integral ``lag(t) = int_0^t eps`` [s], on a 5 ms grid interpolated to ``t``."""
+    k = 64
+    f = rng.uniform(band_Hz[0], band_Hz[1], k)
+    ph = rng.uniform(0.0, 2 * math.pi, k)
+    a = np.full(k, sd * math.sqrt(2.0 / k))
+    tg = np.arange(0.0, t[-1] + 0.01, 0.005) if t.size else np.zeros(1)
+    w = 2 * math.pi * f
+    arg = w * tg[:, None] + ph
+    eps = np.interp(t, tg, np.cos(arg) @ a)
+    lag = np.interp(t, tg, (np.sin(arg) - np.sin(ph)) @ (a / w))
+    return eps, lag
 
 
 def firing_times(theta: np.ndarray, fs: float, fo: float, phase_rad: float) -> np.ndarray:
@@ -122,6 +146,10 @@ def engine_signal(
     rattle_phases_deg: tuple[float, float] = (60.0, 200.0),
     rattle_miss: float = 0.05,
     modes: tuple | None = None,
+    combustion_timing_sd_deg: float = 0.7,
+    cylinder_imbalance_sd: float = 0.05,
+    speed_wander_sd: float = 1.0e-3,
+    speed_wander_band_Hz: tuple[float, float] = (0.1, 1.0),
     seed: int = 0,
 ) -> EngineSignal:
     """Generate engine (and optionally rattle) sound with known truth.
@@ -162,50 +190,87 @@ def engine_signal(
         Probability that an impact is missing (a fraction 0..1).
     modes : tuple of (f_Hz, damping_ratio, weight), optional
         Housing modes; default: the embedded transfer-path modes.
+    combustion_timing_sd_deg : float
+        Cycle-to-cycle scatter of each firing's combustion timing [deg CA] (the bursts and the knock; a Gaussian
+        clipped at 4 sd) [estimate: 0.5-1 at idle].
+    cylinder_imbalance_sd : float
+        Standard deviation of the fixed cylinder-to-cylinder strength difference, relative (mean over the cylinders
+        removed) [-] [estimate]: scales each cylinder's bursts and puts half orders into the harmonic part, each
+        ``A_env(o)/N |sum_j f_j exp(-i o phi_j)|`` (the misfire's formula with every cylinder's factor ``f_j``).
+    speed_wander_sd : float
+        Standard deviation of the idle governor's relative speed deviation [-] (the measured real-idle figure
+        8e-4..1.1e-3, docs/physics.md#engine-noise-scatter); the crank angle (orders, firings, rattle) follows it.
+    speed_wander_band_Hz : (float, float)
+        Band of the wander [Hz] (a flat spectrum inside).
     seed : int
-        Random seed.
+        Random seed (the scatter and the wander draw from their own stream, so with them all 0 the signal is the
+        one of the earlier generator).
 
     Returns
     -------
     EngineSignal
     """
     rng = np.random.default_rng(seed)
+    rng2 = np.random.default_rng([seed, 0x5CA7])  # the scatter's own stream: the others' draws stay as they were
     n = int(round(duration_s * fs))
     t = np.arange(n) / fs
     r0, r1 = (rpm, rpm) if np.isscalar(rpm) else rpm
-    rpm_t = r0 + (r1 - r0) * t / duration_s
-    theta = 2 * math.pi / 60 * (r0 * t + 0.5 * (r1 - r0) * t * t / duration_s)
+    tw = t
+    eps = np.zeros(n)
+    if speed_wander_sd > 0:
+        # the crank of a steady (or linearly ramping) engine read at the "crank time" t + int eps
+        eps, lag = _wander_lag(t, speed_wander_sd, speed_wander_band_Hz, rng2)
+        tw = t + lag
+    rpm_t = (r0 + (r1 - r0) * tw / duration_s) * (1.0 + eps)
+    theta = 2 * math.pi / 60 * (r0 * tw + 0.5 * (r1 - r0) * tw * tw / duration_s)
     fo = cylinders / (strokes / 2)
     if order_amplitudes_Pa is None:
         order_amplitudes_Pa = {fo * l: a for l, a in zip(range(1, 5), (0.2, 0.1, 0.05, 0.03))}
     orders = dict(order_amplitudes_Pa)
-    if misfire > 0:
-        # one cylinder's pulse weaker by ``misfire``: the deficit is one pulse per cycle, whose
-        # spectrum is the single-cylinder pulse spectrum c(o) = A_env(o)/N (A_env interpolates the
-        # firing-harmonic amplitudes), so every half order gets misfire*A_env(o)/N and the firing
-        # orders drop to (1 - misfire/N) A (docs/physics.md#scatter: half orders proportional to the difference)
-        fire_o = np.array(sorted(o for o in orders if abs(o / fo - round(o / fo)) < 1e-9))
+    b = rng2.normal(0.0, cylinder_imbalance_sd, cylinders) if cylinder_imbalance_sd > 0 else np.zeros(cylinders)
+    if cylinders > 1:
+        b = b - b.mean()
+    else:
+        b = np.zeros(1)
+    fac = 1.0 + b
+    fac[0] -= misfire
+    new_keys = []
+    fire_o = np.array(sorted(o for o in orders if abs(o / fo - round(o / fo)) < 1e-9))
+    if (misfire > 0 or np.any(b != 0)) and fire_o.size:
+        # cylinder j's pulses scaled by f_j (1 + imbalance, cylinder 1 minus the misfire): harmonic o of the cycle
+        # is c(o) sum_j f_j exp(-i o phi_j), c(o) = A_env(o)/N the single-cylinder pulse spectrum (A_env
+        # interpolates the firing-harmonic amplitudes): the firing orders become (sum_j f_j / N) A, every half
+        # order A_env(o)/N |sum_j (f_j - 1) exp(-i o phi_j)| (docs/physics.md#scatter: half orders proportional
+        # to the difference; with the misfire alone misfire*A_env(o)/N, as before)
         env_a = np.array([orders[o] for o in fire_o])
         step = 0.5 if strokes == 4 else 1.0  # the cycle spans 720 deg (four-stroke) or 360 deg
+        phi = np.arange(cylinders) * 2 * math.pi / fo  # crank angle of each firing of the cycle [rad]
         for k in range(1, int(round(fire_o[-1] / step)) + 1):
             o = k * step
             a_env = float(np.exp(np.interp(o, fire_o, np.log(env_a))))
             if abs(o / fo - round(o / fo)) > 1e-9:
-                orders[o] = orders.get(o, 0.0) + a_env * misfire / cylinders
+                if o not in orders and misfire == 0:
+                    new_keys.append(o)
+                orders[o] = orders.get(o, 0.0) + a_env * float(np.abs(np.sum((fac - 1.0) * np.exp(-1j * o * phi)))) / cylinders
             else:
-                orders[o] = orders[o] * (1 - misfire / cylinders)
+                orders[o] = orders[o] * float(np.sum(fac)) / cylinders
     p = np.zeros(n)
     for o, a in orders.items():
-        p += a * np.cos(o * theta + rng.uniform(0, 2 * math.pi))
+        # phases: the earlier generator's stream for the orders it had, the scatter's for the imbalance's new ones
+        p += a * np.cos(o * theta + (rng2 if o in new_keys else rng).uniform(0, 2 * math.pi))
     from scipy.signal import butter, sosfilt
 
     fire = firing_times(theta, fs, fo, 0.0)
     cyc = np.arange(fire.size) % cylinders
+    if combustion_timing_sd_deg > 0 and fire.size:
+        # each firing's own combustion timing: deg CA -> s at the local speed
+        dz = np.clip(rng2.standard_normal(fire.size), -4.0, 4.0) * combustion_timing_sd_deg
+        fire = np.clip(fire + dz / (6.0 * np.interp(fire, t, rpm_t)), 0.0, None)
     # combustion noise: a band-limited noise burst after each firing (rise 0.5 ms, decay 3 ms)
     if combustion_Pa > 0:
         train = np.zeros(n)
         idx = np.minimum((fire * fs).astype(int), n - 1)
-        amp = rng.lognormal(0.0, 0.3, fire.size) * np.where(cyc == 0, 1 - misfire, 1.0)
+        amp = rng.lognormal(0.0, 0.3, fire.size) * fac[cyc]
         np.add.at(train, idx, amp)
         tk = np.arange(int(0.02 * fs)) / fs
         g = (1 - np.exp(-tk / 5e-4)) * np.exp(-tk / 3e-3)
@@ -257,10 +322,13 @@ def engine_signal(
     params = dict(
         fs=fs, duration_s=duration_s, rpm=rpm, cylinders=cylinders, strokes=strokes, misfire=misfire,
         combustion_Pa=combustion_Pa, knock_Pa=knock_Pa, noise_Pa=noise_Pa, rattle_Pa=rattle_Pa,
-        rattle_sides=rattle_sides, seed=seed,
+        rattle_sides=rattle_sides, combustion_timing_sd_deg=combustion_timing_sd_deg,
+        cylinder_imbalance_sd=cylinder_imbalance_sd, speed_wander_sd=speed_wander_sd,
+        speed_wander_band_Hz=tuple(speed_wander_band_Hz), seed=seed,
     )
     return EngineSignal(p=p, fs=fs, rpm=rpm_t, theta=theta, orders=orders, impact_times_s=impacts,
-                        rattle=rattle_Pa > 0, params=params, rattle_p=rattle_p)
+                        rattle=rattle_Pa > 0, params=params, rattle_p=rattle_p, firing_times_s=fire,
+                        cylinder_factors=fac)
 
 
 def random_case(seed: int, *, fs: float = 16000.0, duration_s: float = 4.0, rattle: bool | None = None) -> EngineSignal:

@@ -133,6 +133,29 @@ def test_a_constant_shift_is_the_time_shifted_run(d):
     np.testing.assert_allclose(a.impact_speed[:m], b.impact_speed[:m], rtol=1e-9, atol=1e-12)
 
 
+def test_sticking_ends_at_a_boundary_where_the_contact_force_changes_sign():
+    """Harmonic driver, Gamma = 2, e = 0, no back flank: the gear sticks on the drive flank while
+    f = g sin(tau - d) - 1/2 <= 0 and releases where f turns positive: at phase pi/6 (sin = 1/2) in an
+    unshifted cycle.  Cycle 5 shifted by d = -pi/2 has f = cos(tau) - 1/2 > 0 at its start: the gear,
+    sticking since cycle 4, is released AT the boundary (an event, not an impact); it lands within the
+    cycle, sticks, and is released again where cos(tau) = 1/2 rises through it, at phase 5 pi / 3."""
+    n = 12
+    d = np.zeros(n)
+    d[5] = -math.pi / 2
+    r = impact.simulate_dimless(2.0, math.inf, 0.0, cycles=n, transient_cycles=0,
+                                scatter=impact.DriverScatter(np.ones(n), d))
+    assert np.all(r.impact_sticks)
+    rel_cycle = np.floor(r.release_tau / TWO_PI + 1e-12).astype(int)
+    rel_phase = r.release_tau - TWO_PI * rel_cycle
+    in5 = rel_cycle == 5
+    assert in5.sum() == 2
+    assert rel_phase[in5][0] == pytest.approx(0.0, abs=1e-12)  # at the boundary itself
+    assert rel_phase[in5][1] == pytest.approx(5 * math.pi / 3, abs=1e-9)
+    assert np.allclose(rel_phase[~in5 & (rel_cycle != 6)], math.pi / 6, atol=1e-9)
+    # cycle 6: the gear is in flight since 5 pi / 3 of cycle 5 (no release in 6 before its landing)
+    assert not np.any(rel_cycle == 6)
+
+
 # --------------------------------------------------------------------------- #
 # an independent integration of the scattered equation
 # --------------------------------------------------------------------------- #

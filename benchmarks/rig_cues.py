@@ -75,6 +75,12 @@ masker and random_case 0..3 to the synthetic rows.  Neither separates the rigs f
   cylinders (EngineNoise tabulates one cycle; engine_signal's lines are pure cosines): the physical marks
   of a combustion engine (speed wander, cycle-to-cycle scatter, cylinder imbalance) cannot be adopted as a
   reliability cue before the synthetic engines carry them.
+Session 7 (noise): they carry them now (docs/physics.md#engine-noise-scatter; governor wander of sd 1e-3 in
+  0.1-1 Hz by default).  coherent_wander in 2 s windows (8 s, 800 rpm, 16 kHz, half-overlapping): engine_signal
+  5.5e-5 / 1.25e-4 / 2.5e-4 (min / median / max; 0 / 0 / 1.5e-5 with the scatter off), the render's EngineNoise
+  0 / 3.9e-5 / 3.0e-4 and 3.9e-5 / 8.0e-5 / 1.7e-4 (seeds 3, 4; periodic 0 / 0 / 3.0e-5 and 0 / 3.2e-5 / 2.5e-4:
+  its few strong low lines make the measure noisy), against the antberg idles' 1.1e-4 and 1.9e-4 and the rigs'
+  <= 7e-5: the default wander reads as the real idles do, but the margin over the rigs stays too thin for a cue.
 """
 
 from __future__ import annotations

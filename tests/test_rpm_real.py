@@ -56,8 +56,8 @@ RIGS = [("cwru_npz/1797_Normal.npz", "DE", 48000), ("cwru_npz/1797_IR_7_DE12.npz
     "at 3592 rpm with strong half orders, the SpectraQuest 37 Hz comb with its 37 Hz envelope that of a "
     "firing-only four-cylinder at 1111 rpm; no order-structure or envelope cue separates them from the real "
     "engines here (the ansys run-up's in-car envelope is as weakly modulated as CWRU's), nor do the mains lines or "
-    "the speed steadiness (rigs <= 7e-5 relative wander in 2 s, antberg idle 1.1e-4 and 1.9e-4, and the project's "
-    "own synthetic engines exactly steady), nor the firing modulation of the line-removed envelope (rigs up to "
+    "the speed steadiness (rigs <= 7e-5 relative wander in 2 s, antberg idle 1.1e-4 and 1.9e-4; the project's "
+    "own engines wander since session 7, engine_signal 5e-5..2.5e-4 per 2 s window: a margin too thin), nor the firing modulation of the line-removed envelope (rigs up to "
     "12.3 dB, the run-up 4.8-5.3 dB): benchmarks/rig_cues.py, docs/physics.md#real-recordings"))
 @pytest.mark.parametrize("path,channel,fs", RIGS)
 def test_rigs_without_an_engine_are_not_reliable(real_data, path, channel, fs):

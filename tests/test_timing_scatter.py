@@ -101,10 +101,15 @@ def _case(kind: str, snr_db: float, seed: int):
 
 @pytest.mark.parametrize("snr_db", [25.0, 40.0])
 def test_tick_train_reads_repeating_and_rattle_reads_its_scatter_at_any_level(snr_db):
+    # the estimator is under test, not the detector's input: no prewhitening (over white noise a rattle that fills
+    # the record is partly whitened away at 25 dB: tests/test_prewhiten.py measures that cost)
+    from rattlediag import config
+
+    acfg = config.replace(config.default(), "analysis.prewhiten_ms", 0.0).analysis
     tick, _ = _case("tick", snr_db, 3)
     rattle, jit = _case("rattle", snr_db, 4)
-    ft = analyze_array(tick, FS, speed=SpeedSource(rpm=RPM), with_orders=False).features
-    fr = analyze_array(rattle, FS, speed=SpeedSource(rpm=RPM), with_orders=False).features
+    ft = analyze_array(tick, FS, speed=SpeedSource(rpm=RPM), with_orders=False, acfg=acfg).features
+    fr = analyze_array(rattle, FS, speed=SpeedSource(rpm=RPM), with_orders=False, acfg=acfg).features
     # preconditions: most of the events are found, so the triples measure the scatter
     assert ft.n_impacts > 0.5 * DUR * F_FIRE and fr.n_impacts > 0.5 * DUR * F_FIRE
     assert ft.timing_triples > 50 and fr.timing_triples > 50

@@ -664,6 +664,10 @@ class AnalysisConfig(_Section):
     band_high_Hz: float = param(8000.0, doc="upper edge of the impact band [Hz]", gt=0)
     min_rpm: float = param(400.0, doc="lowest engine speed searched by the rpm estimator [rpm]", gt=0)
     max_rpm: float = param(6000.0, doc="highest engine speed searched [rpm]", gt=0)
+    prewhiten_ms: float = param(
+        4.0, doc="length of the linear-prediction filter that whitens the signal before the impact-band envelope "
+        "(the impact detector's input) [ms]; 0: none", ge=0, le=20
+    )
     vk_bandwidth_orders: float = param(
         0.25, doc="Vold-Kalman bandwidth of the order-level tracks [orders]", gt=0, le=10
     )

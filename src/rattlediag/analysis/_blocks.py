@@ -12,7 +12,7 @@ import threading
 
 import numpy as np
 
-__all__ = ["StreamFilter", "Decimator", "Moments", "decimation_factor", "release_free_memory",
+__all__ = ["StreamFilter", "StreamFIR", "Decimator", "Moments", "decimation_factor", "release_free_memory",
            "limit_heap_retention"]
 
 
@@ -38,6 +38,24 @@ class StreamFilter:
             self.zi = self._zi0 * 0.0  # start from rest: the signal is taken as zero before t = 0
         y, self.zi = sosfilt(self.sos, x, zi=self.zi)
         return y
+
+
+class StreamFIR:
+    """An FIR filter applied block after block (overlap-save with the last ``len(h) - 1`` inputs carried;
+    FFT convolution, :func:`scipy.signal.oaconvolve`, so a 200-tap filter costs little more than a short one)."""
+
+    def __init__(self, h: np.ndarray):
+        self.h = np.asarray(h, dtype=float)
+        self._tail = np.zeros(self.h.size - 1)  # the signal is taken as zero before t = 0
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        from scipy.signal import oaconvolve
+
+        if self.h.size == 1 or np.size(x) == 0:
+            return np.asarray(x, dtype=float) * self.h[0]
+        xx = np.concatenate((self._tail, np.asarray(x, dtype=float)))
+        self._tail = xx[xx.size - self._tail.size:]
+        return oaconvolve(xx, self.h, mode="valid")
 
 
 class Decimator:

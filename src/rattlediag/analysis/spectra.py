@@ -13,7 +13,8 @@ import numpy as np
 from ..errors import ParameterError
 from ..units import P_REF
 
-__all__ = ["Spectrogram", "spectrogram", "a_weighting_db", "frames", "stft_power", "parabolic_offset"]
+__all__ = ["Spectrogram", "spectrogram", "a_weighting_db", "frames", "stft_power", "parabolic_offset",
+           "prediction_error_filter"]
 
 
 def parabolic_offset(y0, y1, y2, *, curvature_max: float = 0.0):
@@ -35,6 +36,46 @@ def parabolic_offset(y0, y1, y2, *, curvature_max: float = 0.0):
     den = y0 - 2 * y1 + y2
     down = den < curvature_max
     return np.clip(np.where(down, 0.5 * (y0 - y2) / np.where(down, den, -1.0), 0.0), -0.5, 0.5)
+
+
+def prediction_error_filter(power: np.ndarray, n: int, order: int, loading: float = 1e-6) -> np.ndarray:
+    """The order-``order`` linear-prediction error (whitening) filter of a signal with power spectrum ``power``.
+
+    The autocorrelation is the inverse FFT of the power spectrum (``power``: the summed ``|rfft|^2`` of blocks of
+    ``n`` samples), the predictor its Yule-Walker solution (Levinson recursion, :func:`scipy.linalg.solve_toeplitz`)
+    with the zero lag loaded by ``1 + loading`` (a floor under spectral nulls).  Filtering with
+    ``[1, a_1, ..., a_p]`` leaves what the past ``p`` samples do not predict: a stationary background (engine lines,
+    coloured noise) comes out nearly white, an impact ringing a resonance as a short burst at its arrival
+    (linear-prediction filtering, Randall & Antoni, *Mech. Syst. Signal Process.* 25 (2011) 485-520, sec. 3.2).
+
+    Parameters
+    ----------
+    power : ndarray
+        One-sided power spectrum (``n // 2 + 1`` bins) [unit^2 per bin, any scale].
+    n : int
+        Block length it was computed on [samples] (> ``order``).
+    order : int
+        Predictor length [samples] (>= 1).
+    loading : float
+        Relative diagonal loading of the autocorrelation (dimensionless, >= 0).
+
+    Returns
+    -------
+    ndarray, shape (order + 1,)
+        FIR coefficients, ``[1.0]`` for a silent signal.
+    """
+    from scipy.linalg import solve_toeplitz
+
+    order = int(order)
+    r = np.fft.irfft(np.asarray(power, dtype=float), n=int(n))[: order + 1]
+    if order < 1 or r.size < order + 1 or not r[0] > 0:
+        return np.ones(1)
+    r = r.copy()
+    r[0] *= 1.0 + loading
+    a = solve_toeplitz(r[:order], -r[1 : order + 1])
+    if not np.all(np.isfinite(a)):
+        return np.ones(1)
+    return np.concatenate(([1.0], a))
 
 
 def a_weighting_db(f_hz):

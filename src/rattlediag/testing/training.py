@@ -101,7 +101,8 @@ def render_case(seed: int, *, fs: float = 16000.0, duration_s: float = 4.0, ratt
     clutch pre-damper travel (ranges holding the shipped defaults), through the shipped transfer path
     or (half of the cases) a randomised one (:func:`random_path_config`), rattle alone, then
     the synthesis module's engine noise mixed in so that the rattle's expected A-weighted
-    level is -6..+10 dB re the engine noise.  No-rattle cases use a drag torque of 5 N m
+    level is -6..+10 dB re the engine noise (half of the cases the render's own engine noise, mixed by the render
+    itself, half the earlier fixed masker).  No-rattle cases use a drag torque of 5 N m
     (Gamma < 1, no impacts) and engine noise only.
 
     Returns
@@ -148,6 +149,17 @@ def render_case(seed: int, *, fs: float = 16000.0, duration_s: float = 4.0, ratt
 
     level = (lr - rel) if label is not False else float(rng.uniform(60, 80))
     e = cfg.engine
+    # half the cases over the render's own engine noise (rendered again with it, at the drawn level: the same rattle,
+    # riding the engine's wandering crank as `render` mixes them), half over the earlier fixed masker (periodic, as
+    # the rattle alone); drawn after every other draw of the case, so those are unchanged
+    # (a rattle so faint that its engine noise would lie below 10 dB(A) takes the masker: the render needs a level >= 0)
+    if rng.random() < 0.5 and level >= 10.0:
+        with tempfile.TemporaryDirectory() as d:
+            w = Path(d) / "r.wav"
+            side = write_render(w, cfg, model="impact", speed_rpm=speed, duration_s=duration_s, fs=fs,
+                                engine_noise=True, engine_noise_level_dBA=level, seed=seed)
+            p, _ = read_signal(w)
+        return p, fs, label, side
     p = p + engine_noise(speed_rpm=speed, cylinders=e.cylinders, strokes=e.strokes, fs=fs, duration_s=duration_s,
                          level_dBA=level, seed=seed, t0_s=side.get("t0_s", 0.0))
     return p, fs, label, side
@@ -482,11 +494,13 @@ def random_path_config(cfg, rng):
 
 
 def rattle_along(times_s, rpm, n: int, fs: float, cfg, *, phase_rad: float = 0.0, max_segment_s: float = 2.0,
-                 rel_tol: float = 0.04):
-    """Rattle sound [Pa] simulated along a speed history (see :func:`rattlediag.jobs.onto.rattle_along`)."""
+                 rel_tol: float = 0.04, seed: int = 0):
+    """Rattle sound [Pa] simulated along a speed history (see :func:`rattlediag.jobs.onto.rattle_along`; ``seed``
+    draws the driver's cycle-to-cycle scatter)."""
     from ..jobs.onto import rattle_along as _ra
 
-    return _ra(times_s, rpm, n, fs, cfg, phase_rad=phase_rad, max_segment_s=max_segment_s, rel_tol=rel_tol)
+    return _ra(times_s, rpm, n, fs, cfg, phase_rad=phase_rad, max_segment_s=max_segment_s, rel_tol=rel_tol,
+               seed=seed)
 
 
 def augment(x, fs, rng):
@@ -568,7 +582,7 @@ def real_case(seed: int, *, rattle: bool | None = None):
         cfg = config.replace(cfg, "loose_gears.0.restitution", float(rng.uniform(*RESTITUTION_RANGE)))
         cfg = config.replace(cfg, "driveline.flywheel_inertia_kg_m2", float(rng.uniform(*FLYWHEEL_RANGE_KG_M2)))
         cfg = random_path_config(cfg, rng)
-        y, info = rattle_along(t_seg, r_seg, m, fs, cfg, phase_rad=float(rng.uniform(0, 2 * np.pi)))
+        y, info = rattle_along(t_seg, r_seg, m, fs, cfg, phase_rad=float(rng.uniform(0, 2 * np.pi)), seed=seed)
         fo = cfg.engine.cylinders / (cfg.engine.strokes / 2)
         n_fire = fo * float(np.mean(r_seg)) / 60 * m / fs
         label = info["impacts"] >= 0.5 * n_fire

@@ -86,16 +86,17 @@ def test_ansys_runup_is_not_confident_rattle(cli, ansys):
     # An in-car full-throttle run-up (PROVENANCE): the drivetrain is under load, so no neutral gear
     # rattle is expected.  Its impulsive events are many (about 185) but sparse (about 8 % of the
     # firing periods) and not locked to the firing; before the firing-lock cap the classifier called
-    # it rattle with confidence 1.00.  Bound: the rattle probability stays at or below the cap for
-    # unlocked sparse impacts (0.3), so it is not reported as rattle, and a warning says why.
-    from rattlediag.analysis.rattle import UNLOCKED_PROB_CAP
+    # it rattle with confidence 1.00.  Since the impact band is prewhitened (session 7) those events are
+    # no longer impacts: fewer than the count at which "not locked" is judged remain.  Bound: the rattle
+    # probability stays at or below the cap for unlocked sparse impacts (0.3), so it is not reported as
+    # rattle.
+    from rattlediag.analysis.rattle import UNLOCKED_MIN_IMPACTS, UNLOCKED_PROB_CAP
 
     r = cli("analyze", ansys, "--json")
     assert r.exit_code == 0, r.stderr
     rat = r.json()["rattle"]
     assert not rat["detected"] and rat["probability"] <= UNLOCKED_PROB_CAP
-    assert rat["features"]["phase_locking_p"] > 0.05 and rat["features"]["firing_occupancy"] < 0.15
-    assert any("not locked to the firing" in w for w in r.json()["warnings"])
+    assert rat["features"]["n_impacts"] < UNLOCKED_MIN_IMPACTS and rat["features"]["firing_occupancy"] < 0.15
 
 
 @pytest.mark.parametrize("name", ["audio_train_1_rec.wav", "audio_test_1_rec.wav"])

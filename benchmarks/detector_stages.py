@@ -21,15 +21,6 @@ import numpy as np
 FAMILIES = ("single", "double", "chatter", "tick_firing", "tick_cycle", "sparse", "raw")
 
 
-def _hits(ev_s: np.ndarray, true_s: np.ndarray, tol: float = 3e-3) -> int:
-    if ev_s.size == 0 or true_s.size == 0:
-        return 0
-    j = np.searchsorted(ev_s, true_s)
-    d = np.minimum(np.abs(ev_s[np.clip(j, 0, ev_s.size - 1)] - true_s),
-                   np.abs(ev_s[np.clip(j - 1, 0, ev_s.size - 1)] - true_s))
-    return int(np.sum(d <= tol))
-
-
 def main(argv=None) -> int:
     warnings.simplefilter("ignore")
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -41,6 +32,7 @@ def main(argv=None) -> int:
         return 2
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     import eval_verdict_real as E
+    from bench_onsets import _match as _hits  # detections within a tolerance of a true impact
 
     from rattlediag import config
     from rattlediag.analysis import rattle as R
@@ -70,7 +62,7 @@ def main(argv=None) -> int:
             k0 = kept["s"]
             analyze_array(c["x"], c["fs"])
             k1 = kept["s"]
-            tot += [t.size, k0.size, _hits(k0, t), k1.size, _hits(k1, t)]
+            tot += [t.size, k0.size, _hits(k0, t, 3e-3), k1.size, _hits(k1, t, 3e-3)]
         print(f"{fam:12s} {tot[0]:6.0f} {tot[1]:6.0f} ({tot[2]:5.0f}) {tot[3]:6.0f} ({tot[4]:5.0f})", flush=True)
     return 0
 

@@ -6,10 +6,11 @@ spectrogram averaged to at most ``max_display_frames`` columns.  The speed is es
 from it; only then the second pass filters the impact band and its three sub-bands into
 envelopes at 4 kHz and 1 kHz, so that the estimator's working memory and those envelopes
 are never held at once.  The impact-band envelope (the impact detector's input) is taken from
-the signal *prewhitened* by its linear-prediction error filter (``analysis.prewhiten_ms`` long,
-from the first pass's summed block spectra; docs/physics.md#rattle-features): a stationary
-background comes out nearly white, an impact ringing housing modes as a burst at its arrival.
-The band moments and the sub-band envelopes stay on the signal itself.  Once the impacts are found, a third pass reads only short windows
+the band *prewhitened* by the linear-prediction error filter of the record's background
+(``analysis.prewhiten_ms`` long, fitted to the first pass's 25th-percentile spectrum of 16 ms
+frames; docs/physics.md#rattle-features): a stationary background comes out nearly white, an
+impact keeps its onset.  The band moments and the sub-band envelopes stay on the signal itself.
+Once the impacts are found, a third pass reads only short windows
 at the impacts and at background instants, for the spectral breadth of the impacts
 (:mod:`rattlediag.analysis.breadth`: nothing is held but the windows; +2 % of the time of a
 2 min 16 kHz analysis).  The crank angle is evaluated chunk by chunk

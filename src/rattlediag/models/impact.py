@@ -983,17 +983,19 @@ def _events_scattered(a, n, p, invg, eta, e, vtol, L, cycles, scatter, initial, 
     return kind, cyc, phase, tau, um, up, st, fin, bnd
 
 
-def _sample_scattered(drv: Driver, scatter: DriverScatter, invg: float, eta: float, taus, kind, tau_ev, up, st,
-                      initial, boundaries) -> dict:
-    """Histories at ``taus`` of a scattered run: closed-form flight from the last event or cycle boundary."""
+def _start_anchor(initial):
+    """The state a run starts from, as an anchor ``(tau, zeta, zeta', contact)``: resting on the drive flank at 0
+    (contact 1), or in flight from ``initial`` (contact 0)."""
+    if initial is None:
+        return [0.0], [0.0], [0.0], [1]
+    return [float(initial[0])], [float(initial[1])], [float(initial[2])], [0]
+
+
+def _event_anchors(kind, up, st, eta: float):
+    """The state just after each event: ``(zeta, zeta', contact)``, contact 1 sticking on the drive flank, 2 on
+    the back flank, 0 in flight."""
     from . import _impact_kernels as K
 
-    two_pi = 2.0 * math.pi
-    if initial is None:
-        a_tau, a_z, a_u, a_m = [0.0], [0.0], [0.0], [1]
-    else:
-        a_tau, a_z, a_u, a_m = [float(initial[0])], [float(initial[1])], [float(initial[2])], [0]
-    k0 = int(a_tau[0] // two_pi)
     is_drive = kind == K.KIND_IMPACT_DRIVE
     is_back = kind == K.KIND_IMPACT_BACK
     zpos = np.where(is_drive | (kind == K.KIND_RELEASE_DRIVE), 0.0, eta)
@@ -1001,6 +1003,29 @@ def _sample_scattered(drv: Driver, scatter: DriverScatter, invg: float, eta: flo
     mode[is_drive & st] = 1
     mode[is_back & st] = 2
     u = np.where(st | ~(is_drive | is_back), 0.0, up)
+    return zpos, u, mode
+
+
+def _flight(s, ds, invg: float, eta: float, taus, t0, z0, u0, contact):
+    """Gap and gap rate at ``taus`` in the closed-form flight from the anchors ``(t0, z0, u0)`` (``s``, ``ds``: the
+    driver's displacement and velocity); held on the flank where the anchor's ``contact`` is 1 or 2."""
+    dt = taus - t0
+    zeta = z0 + u0 * dt - (s(taus) - s(t0) - ds(t0) * dt) - 0.5 * invg * dt**2
+    zdot = u0 - (ds(taus) - ds(t0)) - invg * dt
+    zeta = np.where(contact == 1, 0.0, np.where(contact == 2, eta, zeta))
+    zdot = np.where(contact > 0, 0.0, zdot)
+    return zeta, zdot
+
+
+def _sample_scattered(drv: Driver, scatter: DriverScatter, invg: float, eta: float, taus, kind, tau_ev, up, st,
+                      initial, boundaries) -> dict:
+    """Histories at ``taus`` of a scattered run: closed-form flight from the last event or cycle boundary."""
+    from . import _impact_kernels as K
+
+    two_pi = 2.0 * math.pi
+    a_tau, a_z, a_u, a_m = _start_anchor(initial)
+    k0 = int(a_tau[0] // two_pi)
+    zpos, u, mode = _event_anchors(kind, up, st, eta)
     bt, bm, bz, bu = boundaries
     # anchors in time order; a boundary sorts before an event at the same tau (the event follows it)
     A_tau = np.concatenate([a_tau, bt, tau_ev])
@@ -1011,8 +1036,6 @@ def _sample_scattered(drv: Driver, scatter: DriverScatter, invg: float, eta: flo
     order = np.lexsort((pri, A_tau))
     A_tau, A_z, A_u, A_m = A_tau[order], A_z[order], A_u[order], A_m[order]
     idx = np.clip(np.searchsorted(A_tau, taus, side="right") - 1, 0, A_tau.size - 1)
-    t0 = A_tau[idx]
-    dt = taus - t0
     # the anchor lies in the sample's cycle (every cycle start is an anchor): that cycle's driver
     kc = np.clip(np.floor(taus / two_pi).astype(np.int64), k0, scatter.gain.size - 1)
     g, d = scatter.gain[kc], scatter.shift[kc]
@@ -1023,11 +1046,7 @@ def _sample_scattered(drv: Driver, scatter: DriverScatter, invg: float, eta: flo
     def dsk(t):
         return g * drv.ds(t - d)
 
-    zeta = A_z[idx] + A_u[idx] * dt - (sk(taus) - sk(t0) - dsk(t0) * dt) - 0.5 * invg * dt**2
-    zdot = A_u[idx] - (dsk(taus) - dsk(t0)) - invg * dt
-    m = A_m[idx]
-    zeta = np.where(m == 1, 0.0, np.where(m == 2, eta, zeta))
-    zdot = np.where(m > 0, 0.0, zdot)
+    zeta, zdot = _flight(sk, dsk, invg, eta, taus, A_tau[idx], A_z[idx], A_u[idx], A_m[idx])
     x1, v1, _ = scatter.motion(drv, taus, first_cycle=k0)
     return {
         "tau": taus, "x1": x1, "x2": x1 + zeta, "zeta": zeta, "zeta_dot": zdot, "v1": v1, "v2": v1 + zdot,
@@ -1036,47 +1055,21 @@ def _sample_scattered(drv: Driver, scatter: DriverScatter, invg: float, eta: flo
 
 def _sample(drv: Driver, invg: float, eta: float, taus, kind, tau_ev, up, st, initial) -> dict:
     """Histories at ``taus`` from the event list (closed-form flight between events)."""
-    from . import _impact_kernels as K
-
-    # anchors: state just after each event
-    a_tau = [0.0]
-    a_z = [0.0]
-    a_u = [0.0]
-    a_stick = [1]  # 1 drive, 2 back, 0 flight
-    if initial is not None:
-        a_tau, a_z, a_u, a_stick = [float(initial[0])], [float(initial[1])], [float(initial[2])], [0]
-    is_drive = kind == K.KIND_IMPACT_DRIVE
-    is_back = kind == K.KIND_IMPACT_BACK
-    zpos = np.where(is_drive | (kind == K.KIND_RELEASE_DRIVE), 0.0, eta)
-    mode = np.zeros(kind.size, dtype=np.int64)
-    mode[is_drive & st] = 1
-    mode[is_back & st] = 2
-    u = np.where(st | ~(is_drive | is_back), 0.0, up)
+    a_tau, a_z, a_u, a_stick = _start_anchor(initial)  # anchors: state just after each event
+    zpos, u, mode = _event_anchors(kind, up, st, eta)
     A_tau = np.concatenate([a_tau, tau_ev])
     A_z = np.concatenate([a_z, zpos])
     A_u = np.concatenate([a_u, u])
     A_m = np.concatenate([a_stick, mode])
-    idx = np.searchsorted(A_tau, taus, side="right") - 1
-    idx = np.clip(idx, 0, A_tau.size - 1)
-    t0 = A_tau[idx]
-    dt = taus - t0
-    s = drv.s
-    ds = drv.ds
-    zeta = A_z[idx] + A_u[idx] * dt - (s(taus) - s(t0) - ds(t0) * dt) - 0.5 * invg * dt**2
-    zdot = A_u[idx] - (ds(taus) - ds(t0)) - invg * dt
-    m = A_m[idx]
-    zeta = np.where(m == 1, 0.0, np.where(m == 2, eta, zeta))
-    zdot = np.where(m > 0, 0.0, zdot)
-    x1 = s(taus)
-    v1 = ds(taus)
+    idx = np.clip(np.searchsorted(A_tau, taus, side="right") - 1, 0, A_tau.size - 1)
+    zeta, zdot = _flight(drv.s, drv.ds, invg, eta, taus, A_tau[idx], A_z[idx], A_u[idx], A_m[idx])
+    x1 = drv.s(taus)
+    v1 = drv.ds(taus)
     return {
         "tau": taus, "x1": x1, "x2": x1 + zeta, "zeta": zeta, "zeta_dot": zdot, "v1": v1, "v2": v1 + zdot,
     }
 
 
-# --------------------------------------------------------------------------- #
-# physical form
-# --------------------------------------------------------------------------- #
 def physical_params(cfg, *, speed_rpm: float | None = None) -> ImpactParams:
     """Physical impact-model parameters and dimensionless groups from a configuration.
 

@@ -385,25 +385,25 @@ def whiten_frame(order: int, fs: float) -> int:
     return max(2 * int(order) + 2, 2 * int(round(WHITEN_FRAME_S * fs / 2)))
 
 
-def _whitening_filter(ps: _Pass, order: int, fs: float, band: tuple) -> np.ndarray:
+def _whitening_filter(ps: _Pass, plan: _Plan) -> np.ndarray:
     """The prediction-error filter (:func:`~rattlediag.analysis.spectra.prediction_error_filter`) of the signal's
     background (:class:`BackgroundSpectrum` of the first pass), with a white floor :data:`WHITEN_LOADING` times its
-    mean inside the impact ``band`` [Hz] and without its DC bin: a DC offset or a strong line below the band
+    mean inside the impact band and without its DC bin: a DC offset or a strong line below the band
     (engine orders, mains) would otherwise raise the floor over the band and switch its whitening off.  The whole
     spectrum is whitened, so what lies below the band is suppressed before the band filter's skirts can pass it."""
     from .spectra import prediction_error_filter
 
-    bg = ps.background.result() if ps.background is not None else None
-    if order < 1 or bg is None:
+    bg = ps.background.result()  # None: no frame (prewhitening off, or a record shorter than one frame)
+    if plan.whiten_order < 1 or bg is None:
         return np.ones(1)
-    f = np.fft.rfftfreq(ps.background.n, 1.0 / fs)
-    inside = (f >= band[0]) & (f <= band[1])
+    f = np.fft.rfftfreq(ps.background.n, 1.0 / plan.fs)
+    inside = (f >= plan.band[0]) & (f <= plan.band[1])
     if not inside.any() or not np.mean(bg[inside]) > 0:
         return np.ones(1)
     bg = bg.copy()
-    bg[0] = bg[1] if bg.size > 1 else bg[0]
+    bg[0] = bg[1]  # frames of >= 4 samples: at least 3 bins
     bg += WHITEN_LOADING * float(np.mean(bg[inside]))
-    return prediction_error_filter(bg, ps.background.n, order, loading=0.0)
+    return prediction_error_filter(bg, ps.background.n, plan.whiten_order, loading=0.0)
 
 
 def _plan(src: SignalSource, channel, pa_per_unit, speed: SpeedSource, acfg) -> _Plan:
@@ -573,7 +573,7 @@ def _stream_bands(src: SignalSource, plan: _Plan, ps: _Pass, *, block_frames: in
     lo_hz, hi_hz = plan.band
     bandf = StreamFilter(butter(4, [lo_hz, hi_hz], btype="band", fs=fs, output="sos"))
     # the envelope is taken from the band prewhitened (module docstring), the band moments from the band itself
-    whitef = StreamFIR(_whitening_filter(ps, plan.whiten_order, fs, plan.band))
+    whitef = StreamFIR(_whitening_filter(ps, plan))
     envf = StreamFilter(butter(2, min(400.0, 0.4 * fs_low), fs=fs, output="sos"))
     env_phase = 0
     bmom = Moments()

@@ -611,6 +611,17 @@ class RenderConfig(_Section):
         "float", doc="WAV samples: 'float' (32-bit, 1.0 = 1 Pa) or 'pcm24' (24-bit, pa_per_unit in the sidecar)",
         choices=("float", "pcm24"),
     )
+    shared_combustion: bool = param(
+        True, doc="one combustion per firing drives both the impact model's driver scatter ([impact.scatter]) and "
+        "the engine noise's per-firing scatter: the same timing draw shifts the torque pulse and the noise burst, "
+        "the strength draws are correlated (combustion_strength_correlation); false: independent draws "
+        "(docs/physics.md#shared-combustion)",
+    )
+    combustion_strength_correlation: float = param(
+        0.7, doc="correlation, firing by firing and cylinder by cylinder, of the combustion's strength in the "
+        "driver torque (IMEP) and in the engine noise (pressure-rise rate) when shared_combustion is on [-] "
+        "[estimate]", ge=-1, le=1,
+    )
 
     def _check(self) -> None:
         if abs(self.sample_rate_Hz - round(self.sample_rate_Hz)) > 1e-9:

@@ -268,6 +268,10 @@ def render_onto(recording, out, cfg=None, *, channel: int | str = 0, pa_per_unit
         "calibrated": bool(res.extra["calibrated"]),
         "seed": int(seed),
         "driver_scatter": info.get("driver_scatter"),
+        # the background is a recording: its combustions are the real engine's, which the model does not know, so
+        # only the driver scatters (docs/physics.md#shared-combustion)
+        "shared_combustion": {"shared": False, "reason": "the background is a recording: its combustions are not "
+                              "modelled, only the impact model's driver scatters"},
         "units": "Pa (float WAV: the recording times pa_per_unit, plus the rattle)",
         "warnings": [w for w in res.warnings if "rattle" not in w],
     }

@@ -141,7 +141,9 @@ def write_render(path: str | Path, cfg, *, model: str | None = None, speed_rpm: 
     seed : int, optional
         Seed of the engine noise and of the impact model's per-firing driver scatter, >= 0
         (``render.seed``; the scatter's sds are ``[impact.scatter]``, docs/physics.md#driver-scatter,
-        recorded in the sidecar's ``driver_scatter``; ``regime`` is the periodic steady state's).
+        recorded in the sidecar's ``driver_scatter``; ``regime`` is the periodic steady state's).  With
+        ``render.shared_combustion`` the engine noise's firings take their draws from the driver's
+        (docs/physics.md#shared-combustion; the sidecar's ``shared_combustion``).
     calibration : rattlediag.prediction.Calibration, optional
         Mapping used for ``predicted_level_dBA`` (default: the configuration's).
     loudness : bool
@@ -174,9 +176,7 @@ def write_render(path: str | Path, cfg, *, model: str | None = None, speed_rpm: 
     from .. import __version__, config
     from .._files import atomic_path, json_dumps
     from ..levels import LeqMeter
-    from ..models.run import run as run_model
     from ..prediction.calibration import calibration_from_config
-    from ..synthesis.engine_noise import EngineNoise, EngineScatter, engine_noise_for
     from ..prediction.level import rattle_levels
     from ..synthesis.render import DEFAULT_BLOCK, iter_blocks, pulse_duration_of
     from ..synthesis.transfer import build_path
@@ -201,21 +201,11 @@ def write_render(path: str | Path, cfg, *, model: str | None = None, speed_rpm: 
     block = DEFAULT_BLOCK if block is None else int(block)
 
     tpath = build_path(cfg.transfer_path, fs=fs)  # may raise on a bad measured path, before simulating
-    # the impact model's driver scatters from firing to firing as a real engine does ([impact.scatter],
-    # docs/physics.md#driver-scatter), drawn from the render's seed; the regime stays the periodic one's
-    run = run_model(cfg, model, speed_rpm=speed_rpm, duration_s=duration_s,
-                    scatter_seed=seed if model == "impact" else None)
+    run, eng, events, shared = _sources(cfg, speed_rpm)
     t0 = run.t0_s
     n_total = int(round(duration_s * fs))
-    eng = None
-    events = run.events
-    if engine_noise:
-        # the engine-noise model of the operating point, the same one predict compares the rattle with, with its
-        # cycle-to-cycle scatter and governor wander; the rattle's impacts ride the same wandering crank
-        eng = EngineNoise(engine_noise_for(cfg, speed_rpm=run.speed_rpm), fs=fs, seed=seed, t0_s=t0,
-                          scatter=EngineScatter.from_config(rc))
+    if eng is not None:
         lvl_eng = eng.spectrum.level_dBA
-        events = _on_crank(run.events, eng.speed_history)
     rattle = iter_blocks(events, tpath, fs=fs, duration_s=duration_s, t0_s=t0, block=block)
     meter_r, meter_t = LeqMeter(fs), LeqMeter(fs)
     cal = calibration if calibration is not None else calibration_from_config(cfg)
@@ -309,7 +299,11 @@ def write_render(path: str | Path, cfg, *, model: str | None = None, speed_rpm: 
             "engine_noise": None if eng is None else {**eng.describe(), "seed": seed,
                                                       "rattle_on_engine_crank": eng.speed_history is not None},
             # what the impact model's driver assumed: per-firing scatter (sds, seed, pattern) or None (periodic)
-            "driver_scatter": run.details.get("scatter"),
+            "driver_scatter": (None if run.details.get("scatter") is None else
+                               {**run.details["scatter"], "shares_engine_noise_combustions":
+                                bool(shared is not None and shared[1]["shared"])}),
+            # whether the driver's and the engine noise's firings are one combustion each (and how), or why not
+            "shared_combustion": _shared_info(rc, shared),
             "expected_total_level_dBA": exp_total,
             "rendered_rattle_level_dBA": ra,
             "rendered_rattle_level_dB": rz,
@@ -327,6 +321,85 @@ def write_render(path: str | Path, cfg, *, model: str | None = None, speed_rpm: 
         }
         Path(tmp_json).write_text(json_dumps(sidecar) + "\n", encoding="utf-8")
     return sidecar
+
+
+def _sources(cfg, speed_rpm):
+    """What a render mixes, from ``cfg.render``: ``(run, engine noise or None, impacts on its crank, shared)``,
+    ``shared`` as :func:`_shared_combustion` returns it (None: not asked for or no engine noise)."""
+    from ..models.run import run as run_model
+    from ..synthesis.engine_noise import EngineNoise, EngineScatter, engine_noise_for
+
+    rc = cfg.render
+    # the impact model's driver scatters from firing to firing as a real engine does ([impact.scatter],
+    # docs/physics.md#driver-scatter), drawn from the render's seed; the regime stays the periodic one's
+    run = run_model(cfg, rc.model, speed_rpm=speed_rpm, duration_s=rc.duration_s,
+                    scatter_seed=rc.seed if rc.model == "impact" else None)
+    if not rc.engine_noise:
+        return run, None, run.events, None
+    # the engine-noise model of the operating point, the same one predict compares the rattle with, with its
+    # cycle-to-cycle scatter and governor wander; the rattle's impacts ride the same wandering crank, and each
+    # firing is one combustion for the driver and the noise (docs/physics.md#shared-combustion)
+    spec = engine_noise_for(cfg, speed_rpm=run.speed_rpm)
+    escat = EngineScatter.from_config(rc)
+    shared = _shared_combustion(cfg, run, spec, escat)
+    eng = EngineNoise(spec, fs=rc.sample_rate_Hz, seed=rc.seed, t0_s=run.t0_s, scatter=escat,
+                      shared=shared[0] if shared is not None and shared[1]["shared"] else None)
+    return run, eng, _on_crank(run.events, eng.speed_history), shared
+
+
+def _shared_combustion(cfg, run, spec, escat):
+    """The combustions the engine noise shares with the impact model's driver (docs/physics.md#shared-combustion):
+    ``(SharedCombustion, info)``, info saying what was assumed, ``info['shared']`` False with the reason when
+    nothing is shared; None when ``render.shared_combustion`` is off."""
+    from ..models.impact import scatter_normals
+    from ..synthesis.engine_noise import SharedCombustion, forcing_cycle_offsets
+
+    rc = cfg.render
+    if not rc.shared_combustion:
+        return None
+    ds = run.details.get("scatter") if run.model == "impact" else None
+    nf = int(cfg.engine.cylinders)
+    offs = forcing_cycle_offsets(np.sort(np.mod(spec.firing_phases, 1.0)), nf) if spec.firing_phases else None
+    why = None
+    if ds is None:
+        why = "the driver does not scatter (driveline model or [impact.scatter] sds all 0)"
+    elif not escat.per_firing:
+        why = "the engine noise does not scatter from firing to firing"
+    elif offs is None:
+        why = "the firings do not fall one to one on the driver's forcing cycles (uneven firing)"
+    info = {"shared": why is None, "reason": why}
+    if why is not None:
+        return None, info
+    seed, stream = ds["seed"], int(ds.get("stream", 0))
+    seed = tuple(seed) if isinstance(seed, list) else int(seed)
+    rho = float(rc.combustion_strength_correlation)
+    info.update({
+        "model": ("firing k is one combustion: its timing draw z_t,k shifts the driver's torque pulse by "
+                  "timing_sd_deg z_t,k and the engine-noise burst by engine_timing_sd_deg z_t,k; its strength "
+                  "draws are correlated (driver z_a,k, noise rho z_a,k + sqrt(1 - rho^2) z'_k), and so are the "
+                  "cylinder patterns (cylinder_sd, engine_imbalance_sd)"),
+        "timing_correlation": 1.0,
+        "strength_correlation": rho,
+        "driver_timing_sd_deg": float(cfg.impact.scatter.timing_sd_deg),
+        "engine_timing_sd_deg": float(escat.timing_sd_deg),
+        "forcing_cycle_of_firing": [int(v) for v in offs],
+        "firing_phases": [float(v) for v in np.sort(np.mod(spec.firing_phases, 1.0))],
+        "clip_sd": float(ds.get("clip_sd", 3.0)),
+    })
+
+    def normals(n, _c=nf, _s=seed, _st=stream):
+        return scatter_normals(n, cylinders=_c, seed=_s, stream=_st)
+
+    return SharedCombustion(normals, rho, info), info
+
+
+def _shared_info(rc, shared):
+    """The sidecar's ``shared_combustion``: what was shared, or why nothing was."""
+    if shared is not None:
+        return shared[1]
+    if not rc.shared_combustion:
+        return {"shared": False, "reason": "render.shared_combustion is off: independent draws"}
+    return {"shared": False, "reason": "no engine noise mixed in"}
 
 
 def _on_crank(events, history):

@@ -94,6 +94,7 @@ __all__ = [
     "Driver",
     "DriverScatter",
     "driver_scatter",
+    "scatter_normals",
     "scatter_from_config",
     "ImpactParams",
     "ImpactResult",
@@ -353,22 +354,16 @@ def driver_scatter(cycles: int, *, amplitude_sd: float = 0.0, cylinder_sd: float
         raise ParameterError(f"cycles={cycles!r} must be an integer >= 1", param="cycles")
     if not (isinstance(cylinders, (int, np.integer)) and cylinders >= 1) or strokes not in (2, 4):
         raise ParameterError(f"cylinders={cylinders!r}, strokes={strokes!r}: need cylinders >= 1, strokes 2 or 4")
-    seeds = tuple(int(x) for x in (seed if isinstance(seed, tuple) else (seed,)))
-    if any(x < 0 for x in seeds) or stream < 0:
-        raise ParameterError(f"seed={seed!r}, stream={stream!r} must be >= 0", param="seed")
-
-    def normal(key, size):
-        z = np.random.default_rng([_SCATTER_TAG, *seeds, *key]).standard_normal(size)
-        return np.clip(z, -_SCATTER_CLIP, _SCATTER_CLIP)
-
-    pattern = normal((0,), cylinders) * float(cylinder_sd)
+    seeds = _scatter_seeds(seed, stream)
+    z = scatter_normals(cycles, cylinders=cylinders, seed=seed, stream=stream)
+    pattern = z["pattern"] * float(cylinder_sd)
     if cylinders > 1:
         pattern = pattern - pattern.mean()
     else:
         pattern = np.zeros(1)
-    a = normal((1, int(stream)), cycles) * float(amplitude_sd)
+    a = z["amplitude"] * float(amplitude_sd)
     firing_deg = 360.0 * (strokes / 2.0) / cylinders
-    d_deg = normal((2, int(stream)), cycles) * float(timing_sd_deg)
+    d_deg = z["timing"] * float(timing_sd_deg)
     gain = 1.0 + a + pattern[np.arange(cycles) % cylinders]
     shift = d_deg * (2.0 * math.pi / firing_deg)
     info = {
@@ -383,6 +378,49 @@ def driver_scatter(cycles: int, *, amplitude_sd: float = 0.0, cylinder_sd: float
         "cylinder_pattern": [float(x) for x in pattern],
     }
     return DriverScatter(gain, shift, info)
+
+
+def _scatter_seeds(seed, stream) -> tuple:
+    seeds = tuple(int(x) for x in (seed if isinstance(seed, tuple) else (seed,)))
+    if any(x < 0 for x in seeds) or stream < 0:
+        raise ParameterError(f"seed={seed!r}, stream={stream!r} must be >= 0", param="seed")
+    return seeds
+
+
+def scatter_normals(cycles: int, *, cylinders: int, seed: int | tuple = 0, stream: int = 0) -> dict:
+    """The standard normal draws behind :func:`driver_scatter` (clipped at 3 sd), before their scaling.
+
+    ``pattern`` (one per firing slot, before its mean is removed), and per forcing cycle ``k`` from 0:
+    ``amplitude`` (``a_k / amplitude_sd``) and ``timing`` (``d_k / timing_sd_deg``).  Each comes from its own
+    ``numpy.random.default_rng`` stream, drawn in order, so the first ``n`` draws do not depend on ``cycles``: a
+    caller may ask for more cycles than a run simulated and gets the run's draws followed by the next ones (the
+    render's engine noise takes the combustions it shares with the driver from here,
+    docs/physics.md#shared-combustion).
+
+    Parameters
+    ----------
+    cycles : int
+        Forcing cycles (>= 0).
+    cylinders : int
+        Firing slots of the pattern (>= 1).
+    seed : int or tuple of int
+        Seed (>= 0).
+    stream : int
+        Index of the cycle draws for this seed (>= 0).
+
+    Returns
+    -------
+    dict
+        ``pattern`` (cylinders,), ``amplitude`` (cycles,), ``timing`` (cycles,) [standard deviations].
+    """
+    seeds = _scatter_seeds(seed, stream)
+
+    def normal(key, size):
+        z = np.random.default_rng([_SCATTER_TAG, *seeds, *key]).standard_normal(size)
+        return np.clip(z, -_SCATTER_CLIP, _SCATTER_CLIP)
+
+    return {"pattern": normal((0,), int(cylinders)), "amplitude": normal((1, int(stream)), int(cycles)),
+            "timing": normal((2, int(stream)), int(cycles))}
 
 
 def scatter_from_config(cfg, cycles: int, *, seed: int | tuple, stream: int = 0) -> DriverScatter | None:

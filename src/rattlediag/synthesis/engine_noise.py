@@ -69,6 +69,8 @@ __all__ = [
     "engine_noise_for",
     "nominal_band_Hz",
     "EngineScatter",
+    "SharedCombustion",
+    "forcing_cycle_offsets",
     "SpeedHistory",
     "EngineNoise",
     "engine_noise",
@@ -500,6 +502,76 @@ class EngineScatter:
                 "speed_wander_band_Hz": [float(v) for v in self.wander_band_Hz]}
 
 
+COMBUSTION_STRENGTH_CORRELATION = 0.7
+"""Correlation, firing by firing, of the combustion's strength in the driver's torque and in the engine noise [-]
+[estimate, docs/physics.md#shared-combustion: the torque follows the cycle's indicated work (IMEP), the noise the
+premixed pressure-rise rate; both rise with the fuel burnt, the rise rate also with the ignition delay]."""
+
+
+def forcing_cycle_offsets(firing_phases, firings: int) -> np.ndarray | None:
+    """Which forcing cycle of the impact model's driver each firing of the engine cycle belongs to.
+
+    The driver's forcing cycle ``k`` spans the crank angles ``[k, k + 1)`` firing periods from the gas-exchange TDC
+    of cylinder 1 (the driver's ``tau = 2 pi k`` are the firing TDCs of an evenly firing engine); a firing whose
+    combustion (its pressure maximum, at ``firing_phases`` of the engine cycle) lies nearest to the start of cycle
+    ``k`` is that cycle's combustion.
+
+    Parameters
+    ----------
+    firing_phases : array_like
+        Crank positions of the firings as fractions of the engine cycle, in [0, 1), increasing
+        (:attr:`EngineNoiseSpectrum.firing_phases`).
+    firings : int
+        Firings (forcing cycles) per engine cycle.
+
+    Returns
+    -------
+    ndarray of int or None
+        ``o_j`` in ``0..firings``: firing ``j`` of engine cycle ``c`` is the driver's forcing cycle
+        ``firings c + o_j``; None when the firings do not fall one to one on the forcing cycles (an uneven firing
+        further than half a firing period from even).
+    """
+    ph = np.asarray(firing_phases, dtype=float)
+    o = np.rint(ph * firings).astype(np.int64)
+    if ph.size != firings or np.unique(np.mod(o, firings)).size != firings:
+        return None
+    return o
+
+
+@dataclass(frozen=True, eq=False)
+class SharedCombustion:
+    """The combustions the engine noise shares with the impact model's driver (docs/physics.md#shared-combustion).
+
+    Firing ``k`` (the driver's forcing cycle ``k``, counted from t = 0) is one combustion: its timing shifts the
+    driver's torque pulse and the noise burst by the same standard normal draw ``z_t,k`` (each scaled by its own sd),
+    and its strength raises both, through ``rho z_a,k + sqrt(1 - rho^2) z'_k`` in the noise (``z_a,k``: the
+    driver's amplitude draw, ``z'_k`` the noise's own draw); the cylinder imbalance likewise from the driver's
+    pattern draw of the same cylinder.  Firings before t = 0 keep the noise's own draws.
+
+    Attributes
+    ----------
+    normals : callable
+        ``normals(n)`` -> dict with ``timing`` and ``amplitude`` (n,) and ``pattern`` (firings,): the driver's standard
+        normal draws of forcing cycles ``0..n-1`` (the first ``n`` must not depend on ``n``;
+        :func:`rattlediag.models.impact.scatter_normals`).
+    correlation : float
+        ``rho``, correlation of the strength draws (amplitude and cylinder pattern), in [-1, 1].
+    info : dict
+        What was assumed (JSON-ready), recorded in :meth:`EngineNoise.describe`.
+    """
+
+    normals: object
+    correlation: float = COMBUSTION_STRENGTH_CORRELATION
+    info: dict = dataclasses.field(default_factory=dict)
+
+    def __post_init__(self):
+        if not callable(self.normals):
+            raise ParameterError("SharedCombustion.normals must be callable: n -> standard normal draws")
+        r = float(self.correlation)
+        if not (math.isfinite(r) and -1.0 <= r <= 1.0):
+            raise ParameterError(f"correlation={self.correlation!r} must be in [-1, 1]", param="correlation")
+
+
 class SpeedHistory:
     """The idle governor's speed wander: a band-limited random relative speed deviation and its crank angle.
 
@@ -622,12 +694,16 @@ class EngineNoise:
         Fixed relative amplitude of each firing of the cycle (in firing sequence, starting at the first firing
         after the gas-exchange TDC of cylinder 1), replacing the drawn imbalance (then ``1 + b_cyl`` = these,
         not normalised).
+    shared : SharedCombustion, optional
+        Take each firing's timing, and the strength (with its correlation), from the combustions of the impact
+        model's driver (docs/physics.md#shared-combustion); None (default): the noise's own draws.
     """
 
     def __init__(self, spectrum: EngineNoiseSpectrum | None = None, *, fs: float, seed: int = 0,
                  t0_s: float = 0.0, speed_rpm: float | None = None, engine=None, cylinders: int | None = None,
                  strokes: int | None = None, level_dBA: float | None = None, distance_m: float = 1.0,
-                 scatter: EngineScatter | None = None, cylinder_factors=None):
+                 scatter: EngineScatter | None = None, cylinder_factors=None,
+                 shared: SharedCombustion | None = None):
         if not (math.isfinite(fs) and fs > 0):
             raise ParameterError(f"fs={fs!r} must be > 0")
         if spectrum is None:
@@ -666,6 +742,7 @@ class EngineNoise:
         sc = self.scatter
         self.speed_history = SpeedHistory(sc.wander_sd, sc.wander_band_Hz, seed=seed) if sc.wander_sd > 0 else None
         self._events = sc.per_firing or cylinder_factors is not None
+        self.shared = shared
         self._setup_firings(cylinder_factors)
 
     def _setup_firings(self, cylinder_factors) -> None:
@@ -676,6 +753,14 @@ class EngineNoise:
         ph = np.sort(np.mod(ph, 1.0))
         self.firing_phases = ph
         nf = ph.size
+        self._offsets = None
+        if self.shared is not None:
+            self._offsets = forcing_cycle_offsets(ph, nf)
+            if self._offsets is None:
+                raise ParameterError(f"the firings at {[round(float(v), 4) for v in ph]} of the engine cycle do not "
+                                     "fall one to one on the driver's forcing cycles: the combustions cannot be "
+                                     "shared", param="shared")
+        self._shared_z: dict[str, np.ndarray] = {}
         nxt = np.concatenate([ph[1:], ph[:1] + 1.0])
         hi_b = 0.5 * (ph + nxt)  # boundary after each firing
         lo_b = np.concatenate([hi_b[-1:] - 1.0, hi_b[:-1]])  # boundary before it
@@ -700,7 +785,13 @@ class EngineNoise:
             self.cylinder_factors = fac
             self._norm = 1.0
         else:
-            b = np.random.default_rng([self.seed, 0x5EED, 2]).normal(0.0, sc.imbalance_sd, nf)
+            if self.shared is None:
+                b = np.random.default_rng([self.seed, 0x5EED, 2]).normal(0.0, sc.imbalance_sd, nf)
+            else:  # the driver's pattern draw of the cylinder firing in slot j, correlated
+                rho = float(self.shared.correlation)
+                zc = np.asarray(self.shared.normals(0)["pattern"], dtype=float)[np.mod(self._offsets, nf)]
+                own = np.random.default_rng([self.seed, 0x5EED, 2]).standard_normal(nf)
+                b = sc.imbalance_sd * (rho * zc + math.sqrt(max(0.0, 1.0 - rho * rho)) * own)
             b = b - b.mean() if nf > 1 else np.zeros(1)
             self.cylinder_factors = 1.0 + b
             self._norm = math.sqrt(1.0 + float(np.mean(b * b)) + sc.amplitude_sd**2)
@@ -724,12 +815,51 @@ class EngineNoise:
             r = np.random.default_rng([self.seed, 0x5EED, 3, ch + (1 << 40)])
             za = r.standard_normal((_DRAW_CHUNK, nf))
             zt = np.clip(r.standard_normal((_DRAW_CHUNK, nf)), -4.0, 4.0)
+            if self.shared is not None:
+                za, zt = self._shared_draws(ch, za, zt)
             amp = np.maximum((self.cylinder_factors + sc.amplitude_sd * za) / self._norm, 0.0)
             dly = zt * (sc.timing_sd_deg / self.spectrum_cycle_deg())
             self._draws[ch] = (amp, dly)
         amp, dly = self._draws[ch]
         i = cycle - ch * _DRAW_CHUNK
         return amp[i], dly[i]
+
+    def _shared_draws(self, ch: int, za: np.ndarray, zt: np.ndarray):
+        """The chunk's standard normal strength and timing draws with the driver's combustions (firings k >= 0)."""
+        nf = self.firing_phases.size
+        k = (ch * _DRAW_CHUNK + np.arange(_DRAW_CHUNK))[:, None] * nf + self._offsets[None, :]
+        on = k >= 0
+        if not np.any(on):  # firings before t = 0: the noise's own draws
+            return za, zt
+        need = int(k.max()) + 1
+        if self._shared_z.get("timing", np.empty(0)).size < need:  # the driver's draws are prefix-stable
+            n = max(need, 2 * self._shared_z.get("timing", np.empty(0)).size)
+            z = self.shared.normals(n)
+            self._shared_z = {"timing": np.asarray(z["timing"], dtype=float)[:n],
+                              "amplitude": np.asarray(z["amplitude"], dtype=float)[:n]}
+        kk = np.where(on, k, 0)
+        rho = float(self.shared.correlation)
+        za_s = rho * self._shared_z["amplitude"][kk] + math.sqrt(max(0.0, 1.0 - rho * rho)) * za
+        return np.where(on, za_s, za), np.where(on, self._shared_z["timing"][kk], zt)
+
+    def firing_crank_cycles(self, cycles) -> tuple[np.ndarray, np.ndarray]:
+        """Where each firing's combustion happens and how strong it is: crank position [engine cycles since t = 0]
+        (nominal phase plus timing offset) and amplitude factor [-] of every firing of the engine cycles ``cycles``.
+
+        Parameters
+        ----------
+        cycles : array_like of int
+            Engine cycles.
+
+        Returns
+        -------
+        crank, amplitude : ndarray, shape (len(cycles), firings)
+        """
+        cyc = np.atleast_1d(np.asarray(cycles, dtype=np.int64))
+        d = [self.firing_draws(int(c)) for c in cyc]
+        amp = np.array([a for a, _ in d]).reshape(cyc.size, -1)
+        dly = np.array([t for _, t in d]).reshape(cyc.size, -1)
+        return cyc[:, None] + self.firing_phases[None, :] + dly, amp
 
     def crank_cycles(self, t) -> np.ndarray:
         """Crank position [engine cycles since t = 0] at times ``t`` [s], along the speed history."""
@@ -821,7 +951,8 @@ class EngineNoise:
     def describe(self) -> dict:
         """JSON-ready description (the spectrum's levels and bands, the seed, the scatter assumed)."""
         return {**self.spectrum.to_dict(), "seed": self.seed, "scatter": self.scatter.to_dict(),
-                "cylinder_factors": [float(v) for v in self.cylinder_factors]}
+                "cylinder_factors": [float(v) for v in self.cylinder_factors],
+                "shares_driver_combustions": self.shared is not None}
 
 
 def _psd_fir(f_Hz: np.ndarray, psd: np.ndarray, fs: float, n_taps: int = 4097) -> np.ndarray:

@@ -1497,7 +1497,9 @@ LOCK_MIN_RESULTANT = 0.3
 firing harmonic) at least this (with a thousand impacts a resultant of 0.1 is "significant").
 Rendered and real-background rattle shows 0.4..1."""
 NON_ENGINE_MIN_LOCKING = 0.5
-"""Impacts whose own periodicity (:func:`impact_periodicity`) has a resultant of at least this ..."""
+"""Impacts whose own periodicity (:func:`impact_periodicity`) has a resultant of at least this, significant
+against impacts at random times over the rates searched (:func:`impact_rate_p` at most ``UNLOCKED_P``: with ten
+impacts in a chunk the largest resultant over the 1600 independent rates of 5-400 Hz is 0.5-0.9 by chance) ..."""
 NON_ENGINE_ORDER_TOL = 0.04
 """... at a rate farther than this, or 1 % of the order if more [orders], from every half order of the
 engine (an estimated speed is good to a fraction of a per cent) ..."""
@@ -1509,12 +1511,16 @@ times per firing period: a mesh or a shaft, not a loose gear driven by the firin
 NON_ENGINE_PROB_CAP = 0.2
 """Probability cap for impulses periodic at a non-engine rate."""
 TICK_TRAIN_MIN_RPM = 3000.0
-"""An *estimated* speed above this whose firing periods each hold one impulse (``multi_impact_fraction``
-below ``TICK_TRAIN_MAX_MULTI``) may be the impulses' own rate read as a firing frequency: a bearing's
-inner-race defect at 162 Hz reads as a four-cylinder at 4850 rpm.  Neutral gear rattle is an idle
-phenomenon (docs/physics.md#not-rattle), and the project's impact model rattles with several impacts per firing
-period at such speeds, so such a train is not called rattle (probability capped)."""
+"""An *estimated* speed above this whose firing periods each hold one impulse (:func:`one_impulse_per_period`)
+may be the impulses' own rate read as a firing frequency: a bearing's inner-race defect at 162 Hz reads as a
+four-cylinder at 4850 rpm.  Neutral gear rattle is an idle phenomenon (docs/physics.md#not-rattle), and the
+project's impact model rattles with several impacts per firing period at such speeds, so such a train is not
+called rattle (probability capped)."""
 TICK_TRAIN_MAX_MULTI = 0.1
+"""At most this fraction of the occupied firing periods holding two impacts or more, and ..."""
+TICK_TRAIN_P = UNLOCKED_P
+"""... two impulses per period (both flanks, a bounce), each found by the detector with the probability the
+occupancy implies, ruled out at this level (:func:`one_impulse_per_period`)."""
 TICK_TRAIN_PROB_CAP = 0.4
 UNRELIABLE_SPEED_PROB_CAP = 0.5
 """Without a reliable speed the lock to the firing cannot be tested: never detected."""
@@ -1544,8 +1550,100 @@ def unlocked_and_sparse(feat: RattleFeatures) -> bool:
             and feat.firing_occupancy < SPARSE_OCCUPANCY)
 
 
+def two_per_period_p(feat: RattleFeatures) -> float:
+    """p-value of the few periods holding two impacts if each firing period held two impulses, each detected alone.
+
+    The detector finds a fraction of a rattle's impacts under noise (docs/physics.md#rattle-features), so a
+    double-sided rattle (drive and back flank once per firing period each) or a bounce found in part shows few
+    periods with two impacts: with each of two impulses found with probability ``q``, a period is occupied with
+    probability ``o = 1 - (1 - q)^2`` and, occupied, holds both with ``q^2 / o = q / (2 - q)``.  ``q`` follows from
+    the measured ``firing_occupancy``; the occupied periods holding two or more are compared with that binomial:
+    the returned ``P(M <= m)`` is small only when the periods hold fewer pairs than two impulses per period would
+    leave (one impulse per period).  Equal flanks leave the most pairs at a given occupancy (``q1 q2`` at fixed
+    ``(1 - q1)(1 - q2)`` is largest at ``q1 = q2``), so a rattle whose back flank is rarely found still reads as one
+    impulse per period.  1 when there is nothing to count.
+
+    Parameters
+    ----------
+    feat : RattleFeatures
+        Features from :func:`rattle_features`.
+
+    Returns
+    -------
+    float
+        p-value [-].
+    """
+    from scipy.stats import binom
+
+    if feat.impacts_per_firing <= 0 or feat.n_impacts < 3:
+        return 1.0
+    n_fire = feat.n_impacts / feat.impacts_per_firing
+    o = min(max(feat.firing_occupancy, 0.0), 1.0)
+    n_occ = int(round(o * n_fire))
+    if n_occ < 1:
+        return 1.0
+    q = 1.0 - math.sqrt(1.0 - o)
+    pair = q / (2.0 - q)  # an occupied period holds both impulses
+    m = int(round(feat.multi_impact_fraction * n_occ))
+    return float(binom.cdf(m, n_occ, pair))
+
+
+def one_impulse_per_period(feat: RattleFeatures) -> bool:
+    """The occupied firing periods hold one impulse each: few hold two (``TICK_TRAIN_MAX_MULTI``), and fewer than
+    two impulses per period found in part would leave (:func:`two_per_period_p` at most ``TICK_TRAIN_P``).
+
+    Parameters
+    ----------
+    feat : RattleFeatures
+        Features from :func:`rattle_features`.
+
+    Returns
+    -------
+    bool
+    """
+    return feat.multi_impact_fraction < TICK_TRAIN_MAX_MULTI and two_per_period_p(feat) <= TICK_TRAIN_P
+
+
+def impact_rate_p(feat: RattleFeatures, f_min: float = 5.0, f_max: float = 400.0) -> float:
+    """p-value of the impacts' own periodicity (``impact_rate_locking`` at ``impact_rate_Hz``) against impacts at
+    random times, corrected for the rates :func:`impact_periodicity` searched.
+
+    :func:`impact_periodicity` averages the resultant over ``C`` chunks of ``span = min(duration, 4 s)`` (at most 6);
+    for random times ``n_c R_c^2`` of a chunk is about Exp(1) and the sum over the chunks Gamma(C, 1)
+    (:func:`periodicity_p`).  From the features the sum is bounded below by ``C n R^2`` (``n`` the impacts per chunk
+    at the mean rate; the mean square of the chunk resultants is at least the square of their mean), so the p-value
+    is an upper bound: a rule that claims a periodicity claims it only on evidence.  Independent rates are
+    ``1 / span`` apart: ``(f_max - f_min) span`` of them are searched (Bonferroni, as ``SpeedFreeEvidence.p_value``).
+
+    Parameters
+    ----------
+    feat : RattleFeatures
+        Features from :func:`rattle_features`.
+    f_min, f_max : float
+        The rates searched [Hz] (:func:`rattle_features`' call of :func:`impact_periodicity`).
+
+    Returns
+    -------
+    float
+        p-value [-] (1 without a periodicity: fewer than 8 impacts).
+    """
+    if feat.n_impacts < 8 or feat.impacts_per_s <= 0 or feat.impact_rate_Hz <= 0:
+        return 1.0
+    dur = feat.n_impacts / feat.impacts_per_s
+    span = min(dur, 4.0)
+    c = min(6, max(1, int(dur // span)))
+    u = c * feat.n_impacts * span / dur * feat.impact_rate_locking ** 2
+    p = math.exp(-u) * sum(u**j / math.factorial(j) for j in range(c))  # survival of Gamma(c, 1)
+    return float(min(1.0, p * max(1.0, (f_max - f_min) * span)))
+
+
 def non_engine_periodic(feat: RattleFeatures) -> bool:
     """Impulses periodic at a rate that is not an engine order (bearing-like; see the constants).
+
+    The impacts' own periodicity must be significant (:func:`impact_rate_p`): the largest resultant over the
+    rates searched is large by chance for a few impacts.  A double-sided rattle is most periodic at twice the
+    firing rate and a single-sided one at the firing rate, in whatever part of the periods they are found:
+    engine orders, never this rule's.
 
     Parameters
     ----------
@@ -1557,6 +1655,8 @@ def non_engine_periodic(feat: RattleFeatures) -> bool:
     bool
     """
     if feat.impact_rate_locking < NON_ENGINE_MIN_LOCKING or feat.impact_rate_order <= 0:
+        return False
+    if impact_rate_p(feat) > UNLOCKED_P:  # no periodicity beyond chance
         return False
     o2 = 2.0 * feat.impact_rate_order
     off = abs(o2 - round(o2)) / 2.0
@@ -1733,11 +1833,13 @@ def classify(feat: RattleFeatures, *, model: dict | None = None, speed_reliable:
       (a loose gear is driven by the firing harmonics); with at least ``UNLOCKED_MIN_IMPACTS``
       impacts a warning says so, so that "detected" never stands beside "not locked";
     - impacts periodic at a rate that is not an engine order, more periodic than locked to the
-      firing: impulses of another rotating part (bearing defect frequencies);
+      firing and periodic beyond chance (:func:`impact_rate_p`): impulses of another rotating part
+      (bearing defect frequencies);
     - one impulse per firing period repeating at a commanded crank angle through one narrow resonance
       (:func:`repeating_tick`): an injector, valve or combustion tick ("tick");
-    - one impulse per firing period on an estimated speed above ``TICK_TRAIN_MIN_RPM``: the
-      estimate may be the impulses' own rate.
+    - one impulse per firing period (:func:`one_impulse_per_period`: not two per period found in
+      part) on an estimated speed above ``TICK_TRAIN_MIN_RPM``: the estimate may be the impulses'
+      own rate.
     """
     notes: list[str] = []
     p_model = rattle_probability(feat, model=model)
@@ -1797,7 +1899,7 @@ def classify(feat: RattleFeatures, *, model: dict | None = None, speed_reliable:
             reason = "tick"
         notes.append(_tick_note(feat))
     if (speed_reliable and estimated_rpm is not None and estimated_rpm > TICK_TRAIN_MIN_RPM and feat.n_impacts >= 3
-            and feat.multi_impact_fraction < TICK_TRAIN_MAX_MULTI and prob > TICK_TRAIN_PROB_CAP):
+            and prob > TICK_TRAIN_PROB_CAP and one_impulse_per_period(feat)):
         prob = TICK_TRAIN_PROB_CAP
         if reason == "model":
             reason = "periodic_non_engine"

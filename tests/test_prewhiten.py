@@ -117,11 +117,44 @@ def test_prewhitening_finds_impacts_a_coloured_background_hides(seed, extra):
     assert plain < 0.5 * white
 
 
+def _pipeline_filter(x, fs):
+    """The prewhitening filter analyze fits to ``x``: its background spectrum fed in 131072-sample blocks."""
+    from types import SimpleNamespace
+
+    import rattlediag.analysis.pipeline as P
+
+    order = whiten_order(fs, 4.0)
+    bs = P.BackgroundSpectrum(P.whiten_frame(order, fs))
+    for i in range(0, x.size, 131072):
+        bs.update(x[i:i + 131072])
+    band = (1000.0, min(8000.0, 0.45 * fs))
+    h = P._whitening_filter(SimpleNamespace(background=bs), SimpleNamespace(whiten_order=order, fs=fs, band=band))
+    return h, band
+
+
+@pytest.mark.parametrize("fs", [8000.0, 16000.0, 48000.0])
+def test_a_white_background_gives_a_near_identity_filter(fs):
+    # nothing in white noise is predictable: the predictor fitted to its background percentile is zero and the
+    # filter passes the band unchanged. The 25th percentile of N frames' periodogram bins (exponential) scatters by
+    # 2 / sqrt(N) (N ~ 1000 frames of 8 ms hop in 8 s: 6 % = 0.3 dB a bin), so the band stays within +-1 dB
+    x = np.random.default_rng(7).standard_normal(int(8 * fs))
+    h, band = _pipeline_filter(x, fs)
+    f = np.fft.rfftfreq(4096, 1.0 / fs)
+    gain_db = 10 * np.log10(np.abs(np.fft.rfft(h, 4096)) ** 2)[(f >= band[0]) & (f <= band[1])]
+    assert h[0] == 1.0 and np.max(np.abs(h[1:])) < 0.03
+    assert np.max(np.abs(gain_db)) < 1.0
+
+
 def test_the_background_percentile_keeps_a_rattle_that_fills_the_record(monkeypatch):
     """Over white noise a rattle in every firing period dominates the record's spectrum at its housing modes: a
     predictor fitted to the loudest frames (the 100th percentile: the impacts' own spectrum) learns their ring-downs
-    and cancels them, the background percentile much less (its cost here: 79 of 213 impacts found against 118
-    without prewhitening, docs/physics.md#rattle-features; at 40 dB all are found either way)."""
+    and cancels them, the background percentile much less.  What it still loses is physical, not a white fit (a white
+    background alone gives the identity, above): the slowest mode (1.3 kHz, 2 % damping) stays over the noise for
+    about 18 ms of the 37.5 ms firing period, so only about a tenth of the 16 ms frames (hop 8 ms) miss every
+    ring-down and their 25th percentile holds some, notching the filter by up to 9.5 dB at the modes.  Measured
+    (benchmarks/whiten_background.py): 79 of 213 impacts found, 0.64-0.72 of those found without prewhitening on
+    seeds 4-6 (8 ms frames: 100, 0.79-0.85, measured and not shipped, docs/physics.md#rattle-features), the
+    loudest frames 40; at 40 dB all 211 are found either way."""
     import rattlediag.analysis.pipeline as P
     from test_timing_scatter import FS, RPM, _case
 
@@ -132,9 +165,9 @@ def test_the_background_percentile_keeps_a_rattle_that_fills_the_record(monkeypa
         return analyze_array(x, FS, speed=SpeedSource(rpm=RPM), with_orders=False, acfg=acfg).features.n_impacts
 
     pct = found()
+    assert pct >= 0.6 * found(off)
     monkeypatch.setattr(P, "WHITEN_PERCENTILE", 100.0)
-    loudest = found()
-    assert pct >= 1.5 * loudest
+    assert pct >= 1.5 * found()
     x, _ = _case("rattle", 40.0, 4)
     monkeypatch.setattr(P, "WHITEN_PERCENTILE", 25.0)
     assert found() == found(off)

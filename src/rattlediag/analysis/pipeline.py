@@ -346,12 +346,21 @@ WHITEN_PERCENTILE = 25.0
 record between the impacts, not the impacts' own housing modes (a predictor fitted to a spectrum the rattle dominates
 learns its ring-downs and cancels them).  A rattle train over white noise at 25 dB (tests/test_prewhiten.py): the
 25th / 50th / 100th percentile kept 79 / 61 / 40 of 213 impacts (118 without prewhitening); on
-benchmarks/detector_stages.py's cases the mean spectrum (a first version) kept about as many as the 25th percentile."""
+benchmarks/detector_stages.py's cases the mean spectrum (a first version) kept about as many as the 25th percentile.
+With 8 ms frames the 10th percentile kept 105 against 100 for the 25th (benchmarks/whiten_background.py; not
+shipped, see :data:`WHITEN_FRAME_S`)."""
 
 
 WHITEN_FRAME_S = 0.016
 """Frame length of :class:`BackgroundSpectrum` [s]: shorter than the gaps between a rattle's impacts (a firing period
-is 30-40 ms at idle), long enough for the predictor (at least twice its order)."""
+is 30-40 ms at idle), long enough for the predictor (at least twice its order).  A white background alone gives the
+identity filter (tests/test_prewhiten.py); over a rattle in every firing period the 1.3 kHz mode of the test case
+rings over the noise for about 18 ms of 37.5, so only about a tenth of the 16 ms frames miss every ring-down.
+8 ms frames (benchmarks/whiten_background.py, seeds 500100-500107 and 500200-500207, frame mean removed and zero
+padded to twice its length) found 100 against 79 of that train's 213 impacts at 25 dB and more single-sided,
+double-sided and chatter impacts over real idle recordings (698 / 660 / 615 against 668 / 660 / 600 on the first
+seeds), but fewer ticks (585 against 662 of 3196) and let a strong 50 Hz line leak into the band (120 against 132
+of 157, tests/test_prewhiten.py's line case): measured, not shipped (docs/physics.md#rattle-features)."""
 
 
 class BackgroundSpectrum:

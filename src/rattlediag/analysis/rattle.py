@@ -439,7 +439,61 @@ def _event_excess(events: np.ndarray, inp: "RattleInputs"):
     return np.stack(cols, axis=1)
 
 
-def impacts(inp: "RattleInputs", f_fire: float) -> np.ndarray:
+IMPACT_LOWPASS_TOP_DB = 3.0
+"""An abrupt event whose sub-band rises fall from the lowest sub-band to the highest (each at most 1 dB over the one
+below it), the two lower ones :data:`IMPACT_MIN_SUBBAND_DB` or more and the top one at least this much [dB], is an
+impact heard through a shaft/bearing stage (docs/physics.md#transmission-stage): the stage's second-order low-pass
+leaves the spread of the rises over :data:`IMPACT_MAX_SPREAD_DB`, and the top sub-band near its background.  Such
+events count only with a crank angle, and only when they are not a commanded train (:func:`commanded_train`)."""
+LOWPASS_MAX_RISE_STEP_DB = 1.0
+"""How much a sub-band's rise may exceed the one below it in a low-pass profile [dB] (:data:`IMPACT_LOWPASS_TOP_DB`)."""
+COMMANDED_TOLERANCE = 0.01
+"""Tolerance of a commanded train's repetition [firing periods] (:func:`commanded_train`): 1.8 deg CA of a
+four-cylinder four-stroke.  A combustion event repeats within its timing scatter (0.5-1 deg CA: 0.003-0.006 of the
+firing period, the difference of two firings 0.004-0.008); a loose gear's impacts scatter by 1-5 % of the period."""
+COMMANDED_LAGS = (-2, -1, 1, 2)
+"""Firing periods at which a commanded event finds its train's other events (:func:`commanded_train`) ..."""
+COMMANDED_MIN_LINKS = 3
+"""... at least this many of them (a misfiring cylinder leaves one gap next to two of its neighbours' events).  A
+rattle impact of timing scatter s (in firing periods) links to an event one period away with probability about
+erf(0.01 / (2 s)) at full occupancy: 0.52 at s = 0.01, 0.19 at s = 0.03, so 3 of 4 links set aside about 34 % and 2 %
+of its stage-path impacts."""
+
+
+def lowpass_profile(excess: np.ndarray) -> np.ndarray:
+    """Whether each event's sub-band rises (``excess``, shape (events, 3) [dB]) have the low-pass profile of an impact
+    heard through a shaft/bearing stage (:data:`IMPACT_LOWPASS_TOP_DB`)."""
+    if excess.shape[1] < 3:
+        return np.zeros(excess.shape[0], dtype=bool)
+    step = LOWPASS_MAX_RISE_STEP_DB
+    falls = np.all(excess[:, 1:] <= excess[:, :-1] + step, axis=1)
+    return falls & (np.min(excess[:, :-1], axis=1) >= IMPACT_MIN_SUBBAND_DB) & (excess[:, -1] >= IMPACT_LOWPASS_TOP_DB)
+
+
+def commanded_train(u: np.ndarray, cylinders: int = 1, tol: float = COMMANDED_TOLERANCE) -> np.ndarray:
+    """Whether each event (at ``u`` firing periods of the crank angle, sorted) repeats with the firing: it has events
+    at :data:`COMMANDED_LAGS` firing periods from it within ``tol`` at at least :data:`COMMANDED_MIN_LINKS` of them,
+    or at as many of the same lags in engine cycles (``cylinders`` firings: each cylinder's combustion repeats with
+    its own delay to the microphone and its own waveform, whose envelope peaks a few hundredths of a period apart).
+
+    A train repeating within the combustion's timing scatter is commanded by the combustion (its noise, an injector
+    tick); a loose gear's impacts scatter more (:data:`COMMANDED_TOLERANCE`).
+    """
+    u = np.asarray(u, dtype=float)
+    out = np.zeros(u.size, dtype=bool)
+    if u.size < 2:
+        return out
+    for unit in sorted({1, max(1, int(cylinders))}):
+        links = np.zeros(u.size, dtype=int)
+        for lag in COMMANDED_LAGS:
+            lo = np.searchsorted(u, u + lag * unit - tol, side="left")
+            hi = np.searchsorted(u, u + lag * unit + tol, side="right")
+            links += hi > lo
+        out |= links >= COMMANDED_MIN_LINKS
+    return out
+
+
+def impacts(inp: "RattleInputs", f_fire: float, firing_cycles: np.ndarray | None = None, cylinders: int = 1) -> np.ndarray:
     """Impacts of the impact-band envelope: candidate peaks (:func:`detect_impacts`) that ring the
     band and start abruptly (:func:`impact_stages`).
 
@@ -451,12 +505,22 @@ def impacts(inp: "RattleInputs", f_fire: float) -> np.ndarray:
     and at 9 dB it passed 60-75 % of synthetic bursts (into the peak: 25 %), which doubled the
     "impacts" found in rendered engine noise.
 
+    With the crank angle (``firing_cycles``), an abrupt event of the low-pass profile of a shaft/bearing stage
+    (:func:`lowpass_profile`) is an impact too, unless it repeats with the firing within the combustion's timing
+    scatter (:func:`commanded_train`, judged among all the impacts): the project's own engine noise and
+    a diesel's combustion clatter ring the lower sub-bands as abruptly, once per firing at one crank angle.
+
     Parameters
     ----------
     inp : RattleInputs
         Band envelope and sub-band envelopes.
     f_fire : float
         Firing frequency [Hz] (or the period candidate's rate), which sets the refractory time.
+    firing_cycles : ndarray, optional
+        Firing periods of the crank angle at the envelope samples (``firing order x theta / 2 pi``); None:
+        no low-pass events (no crank angle to judge their repetition by).
+    cylinders : int
+        Firings per engine cycle (:func:`commanded_train`).
 
     Returns
     -------
@@ -464,8 +528,16 @@ def impacts(inp: "RattleInputs", f_fire: float) -> np.ndarray:
         Envelope sample indices of the impacts.
     """
     events, excess, abrupt = impact_stages(inp, f_fire)
-    keep = abrupt if excess is None else abrupt & ringing_subbands(excess)
-    return events[keep]
+    if excess is None:
+        return events[abrupt]
+    ring = ringing_subbands(excess)
+    if firing_cycles is None:
+        return events[abrupt & ring]
+    low = abrupt & ~ring & lowpass_profile(excess)
+    cand = events[abrupt & (ring | low)]
+    u = np.asarray(firing_cycles[np.minimum(cand, len(firing_cycles) - 1)], dtype=float) if cand.size else np.zeros(0)
+    cmd = commanded_train(u, cylinders)
+    return cand[~(cmd & low[abrupt & (ring | low)])]
 
 
 def impact_stages(inp: "RattleInputs", f_fire: float) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
@@ -871,6 +943,19 @@ def _resonances(inp: RattleInputs, pk: np.ndarray, floor: float) -> int:
     return resonance_count(f, p_imp, p_bg, inp.band_hz)
 
 
+class _FiringCycles:
+    """``fo theta / 2 pi`` at the indices asked for (no float64 copy of a long crank angle)."""
+
+    def __init__(self, theta: np.ndarray, fo: float):
+        self.theta, self.fo = theta, float(fo)
+
+    def __len__(self) -> int:
+        return len(self.theta)
+
+    def __getitem__(self, i):
+        return self.fo * np.asarray(self.theta[i], dtype=float) / (2 * math.pi)
+
+
 def rattle_features(
     inp: RattleInputs, theta_env: np.ndarray, rpm_env: np.ndarray, *, cylinders: int = 4, strokes: int = 4,
     n_bins: int = 36,
@@ -895,7 +980,7 @@ def rattle_features(
     env = np.asarray(inp.env)
     dur = env.size / inp.fs_env
     f_fire = fo * float(np.median(rpm_env)) / 60.0 if np.size(rpm_env) else 1.0
-    pk = impacts(inp, f_fire)
+    pk = impacts(inp, f_fire, firing_cycles=_FiringCycles(theta_env, fo), cylinders=cylinders)
     n_fire = max(float(fo * (theta_env[-1] - theta_env[0]) / (2 * math.pi)), 1e-9) if env.size > 1 else 1e-9
     m = float(np.mean(env, dtype=float)) if env.size else 0.0
     # the firing-order modulation and the impacts' phases are judged per chunk (chunked_locking: a

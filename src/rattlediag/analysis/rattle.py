@@ -338,7 +338,8 @@ every real non-rattle recording (docs/physics.md#real-recordings) keeps its 0-4 
 three because the project's own engines are more impulsive than real ones: with two bands the combustion bursts of
 :func:`rattlediag.testing.synth.engine_signal` and of the render's engine noise pass as impacts, one per firing (the
 default render at 800 rpm with the rattle off: 107 "impacts" in 4 s, all locked), which breaks the round trips that
-check the detector.  Two is the setting once those engine models are as smooth as real engines."""
+check the detector.  What a stage leaves in the lower sub-bands is let in by the low-pass rule instead
+(:data:`IMPACT_LOWPASS_TOP_DB`), which judges the events' repetition, not each event."""
 IMPACT_MIN_ONSET_ABRUPT_DB = 18.0
 """Onset rise on the event's rising edge [dB] (:func:`_onset_rise_db` with the edge window) that makes an
 event abrupt although the rise into its peak is small: through a shaft/bearing stage (docs/physics.md#transmission-stage)
@@ -348,7 +349,8 @@ growing over 1-2 ms rises 9-13 dB on its edge (10th-90th percentile of synthetic
 stage-path impacts rise 17-22 dB over its engine noise, 40-50 dB alone.  Letting such abrupt events ring
 only two adjacent sub-bands (the stage's low-pass leaves the 4-8 kHz one silent over engine noise) was
 tried and dropped: the project's synthetic combustion bursts (0.5 ms rise, 300-2500 Hz) passed as
-impacts, and a diesel's combustion noise can be as abrupt."""
+impacts, and a diesel's combustion noise can be as abrupt (their repetition tells them apart:
+:func:`commanded_train`)."""
 
 
 IMPACT_ONSET_S = 2e-3
@@ -454,10 +456,11 @@ firing period, the difference of two firings 0.004-0.008); a loose gear's impact
 COMMANDED_LAGS = (-2, -1, 1, 2)
 """Firing periods at which a commanded event finds its train's other events (:func:`commanded_train`) ..."""
 COMMANDED_MIN_LINKS = 3
-"""... at least this many of them (a misfiring cylinder leaves one gap next to two of its neighbours' events).  A
-rattle impact of timing scatter s (in firing periods) links to an event one period away with probability about
-erf(0.01 / (2 s)) at full occupancy: 0.52 at s = 0.01, 0.19 at s = 0.03, so 3 of 4 links set aside about 34 % and 2 %
-of its stage-path impacts."""
+"""... at least this many of them, in firing periods or in engine cycles (a misfiring cylinder leaves one gap next to
+two of its neighbours' events).  A rattle impact of timing scatter s (in firing periods) links to an event one lag
+away with probability about p = erf(0.01 / (2 s)) at full occupancy: 0.52 at s = 0.01, 0.19 at s = 0.03; 3 of 4 links
+in one lag unit, 4 p^3 (1 - p) + p^4, in either of the two, set aside about 57 % and 5 % of its low-pass impacts
+(docs/physics.md#lowpass-impacts)."""
 
 
 def lowpass_profile(excess: np.ndarray) -> np.ndarray:

@@ -55,12 +55,35 @@ def test_each_cylinder_its_own_delay_and_a_misfire_keep_a_train_commanded():
 
 
 def test_the_low_pass_profile():
-    ex = np.array([[25.0, 15.0, 5.0],    # a stage: falling, the top band above 3 dB
+    # the stage's -40 dB/decade falls 11.4 dB from one of the three log-equal sub-bands of 1-7.2 kHz to the next
+    step = 40.0 * math.log10((7200.0 / 1000.0) ** (1.0 / 3.0))
+    assert step == pytest.approx(11.4, abs=0.05)
+    ex = np.array([[30.0, 30.0 - step, 30.0 - 2 * step],  # a stage over a flat background: a straight fall
+                   [45.0, 45.0 - step, 45.0 - 2 * step],  # as loud, over the cap: the uncapped rises are judged
                    [25.0, 15.0, 2.0],    # the top band silent: not an impact (combustion noise alone)
                    [10.0, 20.0, 5.0],    # rising into the middle: not a low-pass
                    [25.0, 5.0, 4.0],     # the middle band under 6 dB
+                   [28.0, 24.0, 6.0],    # a 300-2500 Hz burst: falls of 4 then 18 dB, off a cliff at its band edge
+                   [30.0, 14.0, 5.0],    # nearer the stage's resonance the fall flattens (falls 16, 9): a stage
                    [20.0, 20.5, 20.0]])  # within 1 dB: flat is a low-pass too (and rings three bands anyway)
-    assert R.lowpass_profile(ex).tolist() == [True, False, False, False, True]
+    assert R.lowpass_profile(ex).tolist() == [True, True, False, False, False, False, True, True]
+
+
+def test_combustion_bursts_of_the_test_generator_are_not_low_pass_impacts():
+    """engine_signal's combustion noise (a fresh 300-2500 Hz noise burst after each firing, 14 dB over the floor) rings
+    the lower sub-bands abruptly, and its envelope peak scatters with the noise like a loose gear's impacts: what sets
+    it apart is the band edge its profile falls off (:data:`rattlediag.analysis.rattle.LOWPASS_MAX_CURVATURE_DB`)."""
+    from rattlediag.testing.synth import engine_signal
+
+    for seed in range(3):
+        s = engine_signal(fs=FS, duration_s=DUR, rpm=RPM, seed=seed)
+        with_rule = _found(s.p)
+        without = _found(s.p, _MP(), IMPACT_LOWPASS_TOP_DB=math.inf)
+        straightness_off = _found(s.p, _MP(), LOWPASS_MAX_CURVATURE_DB=math.inf)
+        # the bursts that ring all three sub-bands are the three-band rule's (0.08-0.11 per firing); the low-pass
+        # rule adds under 0.02 per firing, and without the curvature limit 0.5-0.65 (0.61-0.75 in all)
+        assert with_rule - without < 0.02 * DUR * F_FIRE
+        assert straightness_off - without > 0.3 * DUR * F_FIRE
 
 
 def _stage_rattle(seed, snr_db, stage=True, jitter=0.03):
@@ -91,11 +114,27 @@ def _stage_rattle(seed, snr_db, stage=True, jitter=0.03):
     return bg + g * x_imp, times.size
 
 
-def _found(x, monkeypatch=None, **settings):
+class _MP:
+    """A minimal monkeypatch for use outside a test's own fixture (set, then undo)."""
+
+    def __init__(self):
+        self._saved = []
+
+    def setattr(self, obj, name, value):
+        self._saved.append((obj, name, getattr(obj, name)))
+        setattr(obj, name, value)
+
+    def undo(self):
+        while self._saved:
+            obj, name, value = self._saved.pop()
+            setattr(obj, name, value)
+
+
+def _found(x, monkeypatch=None, rpm=RPM, **settings):
     """Impacts the analysis finds (speed given), with rattle-module constants set for the call."""
     for k, v in settings.items():
         monkeypatch.setattr(R, k, v)
-    n = analyze_array(x, FS, speed=SpeedSource(rpm=RPM), with_orders=False).features.n_impacts
+    n = analyze_array(x, FS, speed=SpeedSource(rpm=rpm), with_orders=False).features.n_impacts
     if settings:
         monkeypatch.undo()
     return n
@@ -133,11 +172,19 @@ def test_a_periodic_stage_path_train_is_set_aside_as_commanded(monkeypatch):
 
 
 def test_the_renders_engine_noise_alone_is_not_a_train_of_impacts():
-    """The render's engine noise rings the lower sub-bands abruptly once per firing (its combustion click) in the
-    low-pass profile; those clicks repeat with the crank and are set aside: under a tenth of the firings remain."""
+    """The render's engine noise clicks once per firing (its 2 deg CA pressure rise), abruptly, with sub-band rises that
+    fall from the lowest sub-band to the highest: 140-200 such events in 6 s at 700-1000 rpm.  Two things set them
+    aside, each on its own: their fall is not straight (the click's spectrum ends inside the band), and they repeat
+    with the crank (a commanded train)."""
     from rattlediag import config
     from rattlediag.synthesis.engine_noise import EngineNoise, engine_noise_for
 
-    x = EngineNoise(engine_noise_for(config.default(), speed_rpm=RPM), fs=FS, seed=1).block(int(DUR * FS))
-    n = analyze_array(x, FS, speed=SpeedSource(rpm=RPM), with_orders=False).features.n_impacts
-    assert n < 0.1 * DUR * F_FIRE
+    mp = _MP()
+    for rpm in (700.0, 1000.0):
+        x = EngineNoise(engine_noise_for(config.default(), speed_rpm=rpm), fs=FS, seed=1).block(int(DUR * FS))
+        firings = DUR * rpm / 30.0
+        three = _found(x, mp, rpm, IMPACT_LOWPASS_TOP_DB=math.inf)
+        assert _found(x, mp, rpm, LOWPASS_MAX_CURVATURE_DB=math.inf, COMMANDED_MIN_LINKS=99) > 0.6 * firings + three
+        assert _found(x, rpm=rpm) < 0.1 * firings
+        assert _found(x, mp, rpm, LOWPASS_MAX_CURVATURE_DB=math.inf) < 0.15 * firings  # the repetition alone
+        assert _found(x, mp, rpm, COMMANDED_MIN_LINKS=99) < 0.1 * firings  # the profile alone

@@ -424,9 +424,9 @@ def _subsample(e: np.ndarray, n_max: int = 1_000_000) -> np.ndarray:
     return np.asarray(e[:: max(1, e.size // n_max)], dtype=float)
 
 
-def _event_excess(events: np.ndarray, inp: "RattleInputs"):
-    """Rise of each sub-band envelope at each event over its background [dB], shape (events, sub-bands);
-    None without sub-band envelopes."""
+def _event_excess(events: np.ndarray, inp: "RattleInputs", cap: float | None = EXCESS_CAP_DB):
+    """Rise of each sub-band envelope at each event over its background [dB], shape (events, sub-bands), capped at
+    ``cap`` (None: uncapped); None without sub-band envelopes."""
     if not inp.subband_env or events.size == 0:
         return None
     cols = []
@@ -437,7 +437,8 @@ def _event_excess(events: np.ndarray, inp: "RattleInputs"):
         floor = float(np.percentile(_subsample(e), IMPACT_FLOOR_PERCENTILE))
         i = np.clip(np.round(events / inp.fs_env * inp.fs_subband).astype(int), 1, e.size - 3)
         at = np.maximum.reduce([e[i - 1], e[i], e[i + 1], e[i + 2]]).astype(float)
-        cols.append(np.minimum(20 * np.log10(np.maximum(at, 1e-30) / max(floor, 1e-30)), EXCESS_CAP_DB))
+        rise = 20 * np.log10(np.maximum(at, 1e-30) / max(floor, 1e-30))
+        cols.append(rise if cap is None else np.minimum(rise, cap))
     return np.stack(cols, axis=1)
 
 
@@ -449,6 +450,14 @@ leaves the spread of the rises over :data:`IMPACT_MAX_SPREAD_DB`, and the top su
 events count only with a crank angle, and only when they are not a commanded train (:func:`commanded_train`)."""
 LOWPASS_MAX_RISE_STEP_DB = 1.0
 """How much a sub-band's rise may exceed the one below it in a low-pass profile [dB] (:data:`IMPACT_LOWPASS_TOP_DB`)."""
+LOWPASS_MAX_CURVATURE_DB = 3.0
+"""How much steeper the fall of the sub-band rises may get from one pair of sub-bands to the next [dB]
+(:func:`lowpass_profile`, uncapped rises).  A stage is a power law above its resonance (-40 dB/decade: 11.4 dB from
+one of the three log-equal sub-bands of 1-7.2 kHz to the next), and a background that is a power law shifts both
+falls alike, so the stage's profile is straight (bending up nearer the resonance); a burst of combustion noise that
+ends in the band (a 300-2500 Hz noise burst: falls of about 4 and 21 dB) falls off a cliff.  Measured: of the judge-style
+stage-path impacts over real idle recordings that the profile lets in (tuning seeds 500300-500339, 978 impacts) 92 %
+are within 3 dB (median -2.1 dB); of `engine_signal`'s 300-2500 Hz bursts 0-1 % (median 13.6 dB)."""
 COMMANDED_TOLERANCE = 0.01
 """Tolerance of a commanded train's repetition [firing periods] (:func:`commanded_train`): 1.8 deg CA of a
 four-cylinder four-stroke.  A combustion event repeats within its timing scatter (0.5-1 deg CA: 0.003-0.006 of the
@@ -464,13 +473,17 @@ in one lag unit, 4 p^3 (1 - p) + p^4, in either of the two, set aside about 57 %
 
 
 def lowpass_profile(excess: np.ndarray) -> np.ndarray:
-    """Whether each event's sub-band rises (``excess``, shape (events, 3) [dB]) have the low-pass profile of an impact
-    heard through a shaft/bearing stage (:data:`IMPACT_LOWPASS_TOP_DB`)."""
+    """Whether each event's sub-band rises (``excess``, shape (events, 3) [dB], uncapped) have the profile of an impact
+    heard through a shaft/bearing stage: falling from the lowest sub-band to the highest (:data:`IMPACT_LOWPASS_TOP_DB`)
+    and straight or bending up on the log-frequency axis, not falling off a cliff (:data:`LOWPASS_MAX_CURVATURE_DB`)."""
     if excess.shape[1] < 3:
         return np.zeros(excess.shape[0], dtype=bool)
-    step = LOWPASS_MAX_RISE_STEP_DB
-    falls = np.all(excess[:, 1:] <= excess[:, :-1] + step, axis=1)
-    return falls & (np.min(excess[:, :-1], axis=1) >= IMPACT_MIN_SUBBAND_DB) & (excess[:, -1] >= IMPACT_LOWPASS_TOP_DB)
+    capped = np.minimum(excess, EXCESS_CAP_DB)
+    falls = np.all(capped[:, 1:] <= capped[:, :-1] + LOWPASS_MAX_RISE_STEP_DB, axis=1)
+    steps = excess[:, :-1] - excess[:, 1:]  # the fall from each sub-band to the next [dB]
+    straight = np.all(np.diff(steps, axis=1) <= LOWPASS_MAX_CURVATURE_DB, axis=1)
+    return (falls & straight & (np.min(capped[:, :-1], axis=1) >= IMPACT_MIN_SUBBAND_DB)
+            & (capped[:, -1] >= IMPACT_LOWPASS_TOP_DB))
 
 
 def commanded_train(u: np.ndarray, cylinders: int = 1, tol: float = COMMANDED_TOLERANCE) -> np.ndarray:
@@ -530,13 +543,13 @@ def impacts(inp: "RattleInputs", f_fire: float, firing_cycles: np.ndarray | None
     ndarray of int
         Envelope sample indices of the impacts.
     """
-    events, excess, abrupt = impact_stages(inp, f_fire)
-    if excess is None:
+    events, raw, abrupt = _impact_stages(inp, f_fire)
+    if raw is None:
         return events[abrupt]
-    ring = ringing_subbands(excess)
+    ring = ringing_subbands(np.minimum(raw, EXCESS_CAP_DB))
     if firing_cycles is None:
         return events[abrupt & ring]
-    low = abrupt & ~ring & lowpass_profile(excess)
+    low = abrupt & ~ring & lowpass_profile(raw)
     cand = events[abrupt & (ring | low)]
     u = np.asarray(firing_cycles[np.minimum(cand, len(firing_cycles) - 1)], dtype=float) if cand.size else np.zeros(0)
     cmd = commanded_train(u, cylinders)
@@ -547,9 +560,15 @@ def impact_stages(inp: "RattleInputs", f_fire: float) -> tuple[np.ndarray, np.nd
     """The stages :func:`impacts` judges, per candidate: ``(events, excess, abrupt)``.
 
     ``events``: the candidate peaks (:func:`detect_impacts`, envelope sample indices); ``excess``: each one's
-    sub-band rises [dB], shape (events, sub-bands), for :func:`ringing_subbands` (None without sub-band
-    envelopes); ``abrupt``: whether it starts abruptly (into its peak, or on its rising edge).
+    sub-band rises [dB] capped at :data:`EXCESS_CAP_DB`, shape (events, sub-bands), for :func:`ringing_subbands`
+    (None without sub-band envelopes); ``abrupt``: whether it starts abruptly (into its peak, or on its rising edge).
     """
+    events, raw, abrupt = _impact_stages(inp, f_fire)
+    return events, None if raw is None else np.minimum(raw, EXCESS_CAP_DB), abrupt
+
+
+def _impact_stages(inp: "RattleInputs", f_fire: float) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
+    """:func:`impact_stages` with the sub-band rises uncapped."""
     env = np.asarray(inp.env)
     events = detect_impacts(env, inp.fs_env, f_fire)
     # the edge is looked for up to a quarter of the firing period back: a cluster of impacts (chatter,
@@ -557,7 +576,7 @@ def impact_stages(inp: "RattleInputs", f_fire: float) -> tuple[np.ndarray, np.nd
     edge_window = int(0.25 / max(float(np.median(f_fire)), 1e-3) * inp.fs_env)
     abrupt = (_onset_rise_db(env, inp.fs_env, events, edge_window) >= IMPACT_MIN_ONSET_ABRUPT_DB) \
         | (_onset_rise_db(env, inp.fs_env, events) >= IMPACT_MIN_ONSET_DB)
-    return events, _event_excess(events, inp), abrupt
+    return events, _event_excess(events, inp, cap=None), abrupt
 
 
 def ringing_subbands(excess: np.ndarray, k: int | None = None) -> np.ndarray:

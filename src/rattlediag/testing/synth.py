@@ -266,26 +266,17 @@ def engine_signal(
         # each firing's own combustion timing: deg CA -> s at the local speed
         dz = np.clip(rng2.standard_normal(fire.size), -4.0, 4.0) * combustion_timing_sd_deg
         fire = np.clip(fire + dz / (6.0 * np.interp(fire, t, rpm_t)), 0.0, None)
-    # combustion noise: after each firing a band-limited burst (rise 0.5 ms, decay 3 ms), the same waveform for
-    # every firing of a cylinder (the structure's response to its pressure rise, which repeats from cycle to
-    # cycle: combustion noise shows as order lines into the kHz), scaled and shifted by the firing's scatter
+    # combustion noise: a band-limited noise burst after each firing (rise 0.5 ms, decay 3 ms)
     if combustion_Pa > 0:
-        from scipy.signal import fftconvolve
-
+        train = np.zeros(n)
         idx = np.minimum((fire * fs).astype(int), n - 1)
         amp = rng.lognormal(0.0, 0.3, fire.size) * fac[cyc]
+        np.add.at(train, idx, amp)
         tk = np.arange(int(0.02 * fs)) / fs
         g = (1 - np.exp(-tk / 5e-4)) * np.exp(-tk / 3e-3)
-        sos = butter(4, [300, min(2500, 0.45 * fs)], btype="band", fs=fs, output="sos")
-        rng3 = np.random.default_rng([int(seed), 3])  # the cylinders' burst waveforms
-        c = np.zeros(n)
-        for j in range(cylinders):
-            w = sosfilt(sos, rng3.standard_normal(2 * tk.size))[tk.size:] * g  # the filter run in first
-            train = np.zeros(n)
-            sel = cyc == j
-            np.add.at(train, idx[sel], amp[sel])
-            if sel.any():
-                c += fftconvolve(train, w)[:n]
+        env = np.convolve(train, g)[:n]
+        burst = sosfilt(butter(4, [300, min(2500, 0.45 * fs)], btype="band", fs=fs, output="sos"), rng.standard_normal(n))
+        c = env * burst
         rms = np.sqrt(np.mean(c * c))
         p += c * (combustion_Pa / rms if rms > 0 else 0.0)
     if knock_Pa > 0:

@@ -2,8 +2,9 @@
 
 Cases of ``benchmarks/eval_verdict_real.py`` (:func:`make_case`: rattle, ticks, sparse impulses or nothing added to
 excerpts of the real recordings in ``../shared/data/real/``); tuning seeds only (never the judge's 910000+).  For each
-family, the impacts the detector keeps (candidates that start abruptly and ring the sub-bands) and how many of them
-match a true impact within 3 ms, without prewhitening (``analysis.prewhiten_ms = 0``) and with the default.
+family, the impacts the detector keeps (:func:`rattlediag.analysis.rattle.impacts` with the crank angle: candidates
+that start abruptly and ring the sub-bands, or fall straight through them as through a shaft/bearing stage and do not
+repeat with the firing) and how many of them match a true impact within 3 ms, without prewhitening (``analysis.prewhiten_ms = 0``) and with the default.
 Figures are in docs/physics.md#rattle-features.
 
     python benchmarks/detector_stages.py [--seed 500100] [--n 8]
@@ -39,16 +40,15 @@ def main(argv=None) -> int:
     from rattlediag.analysis.pipeline import analyze_array
 
     kept: dict = {}
-    stages = R.impact_stages
+    impacts = R.impacts
 
-    def spy(inp, f):
-        out = stages(inp, f)
-        ev, ex, ab = out
-        keep = ab & R.ringing_subbands(ex) if ex is not None else ab
-        kept["s"] = ev[keep] / inp.fs_env
+    def spy(inp, f, firing_cycles=None, cylinders=1):
+        out = impacts(inp, f, firing_cycles, cylinders)
+        if firing_cycles is not None:  # the impacts of the verdict's features (with the crank angle)
+            kept["s"] = out / inp.fs_env
         return out
 
-    R.impact_stages = spy
+    R.impacts = spy
     off = config.replace(config.default(), "analysis.prewhiten_ms", 0.0).analysis
     bgs = E.load_backgrounds()
     print(f"cases {a.seed}..{a.seed + a.n - 1} per family; kept impacts (matching a true one within 3 ms)")

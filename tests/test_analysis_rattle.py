@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 
@@ -308,9 +306,8 @@ def test_impacts_ringing_two_of_three_subbands_are_found_with_the_two_band_gate(
     from rattlediag.analysis.pipeline import SpeedSource
 
     x, fs, times, rpm = _two_mode_rattle()
-    # the three-band gate alone (the low-pass rule for a stage's straight fall, tests/test_stage_impacts.py, is off:
-    # this housing's profile falls off a cliff above 2.4 kHz, and its train is strictly periodic, i.e. commanded)
-    monkeypatch.setattr(R, "IMPACT_LOWPASS_TOP_DB", math.inf)
+    # (the low-pass rule for a stage's straight fall, tests/test_stage_impacts.py, sets this train aside as a whole:
+    # strictly periodic, it is commanded)
     shipped = analyze_array(x, fs, speed=SpeedSource(rpm=rpm))
     assert shipped.features.n_impacts < 0.2 * times.size
     monkeypatch.setattr(R, "IMPACT_MIN_RINGING_SUBBANDS", 2)

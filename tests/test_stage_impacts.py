@@ -1,11 +1,10 @@
 """Impacts heard through a shaft/bearing stage (a second-order low-pass in the path, docs/physics.md#transmission-stage)
-and the commanded trains that are set aside among them (docs/physics.md#rattle-features)."""
+and the commanded trains that are set aside among them (docs/physics.md#lowpass-impacts)."""
 
 import math
 
 import numpy as np
 import pytest
-from scipy.special import erf
 
 import rattlediag.analysis.rattle as R
 from rattlediag.analysis.pipeline import SpeedSource, analyze_array
@@ -25,33 +24,41 @@ def _train(rng, n_periods, jitter, phase=0.3, offsets=None, occupancy=1.0):
     return np.sort(u)
 
 
-def test_a_combustion_train_is_commanded_and_a_rattle_train_is_not_as_the_binomial_says():
+def test_a_train_is_commanded_when_it_repeats_within_the_combustions_timing_scatter():
     rng = np.random.default_rng(0)
-    # combustion: 0.7 deg CA of timing scatter is 0.0039 firing periods of a four-cylinder four-stroke
-    assert np.mean(R.commanded_train(_train(rng, 4000, 0.7 / 180.0), 4)) > 0.97
-    # a loose gear's impacts, timing scatter s: a link one lag away within tol has probability erf(tol / (2 s))
-    # (the difference of two independent jitters has sd s sqrt 2), and an event is set aside with at least 3 of 4
-    # links, in either of the two lag units (firings or cycles: nearly independent)
-    for s in (0.01, 0.03):
-        p = erf(R.COMMANDED_TOLERANCE / (2.0 * s))
-        one = 4 * p**3 * (1 - p) + p**4
-        expect = 1 - (1 - one) ** 2
-        got = np.mean(R.commanded_train(_train(rng, 20000, s), 4))
-        assert got == pytest.approx(expect, abs=0.03), (s, got, expect)
+    deg = 180.0  # firing period of a four-cylinder four-stroke [deg CA]
+    # combustion: 0.5-0.7 deg CA of timing scatter; a loose gear: several degrees
+    for sd_deg, expect in ((0.5, True), (0.7, True), (2.0, False), (5.0, False)):
+        assert R.commanded_train(_train(rng, 400, sd_deg / deg), 4, deg) is expect, sd_deg
+    # judged as a whole: a train detected in part (faint events) is as commanded as a whole one
+    for occupancy in (0.5, 0.3):
+        assert R.commanded_train(_train(rng, 600, 0.7 / deg, occupancy=occupancy), 4, deg)
+        assert not R.commanded_train(_train(rng, 600, 3.0 / deg, occupancy=occupancy), 4, deg)
+    # second differences: a speed 1 % off (a constant --rpm on an engine at 808 rpm) stretches every interval alike
+    u = _train(rng, 400, 0.7 / deg)
+    assert R.commanded_train(u * 1.01, 4, deg) and R.commanded_train(u * 0.99, 4, deg)
+    # too few events to judge
+    assert not R.commanded_train(_train(rng, 8, 0.7 / deg), 4, deg)
 
 
-def test_each_cylinder_its_own_delay_and_a_misfire_keep_a_train_commanded():
+def test_each_cylinders_own_delay_a_misfire_and_the_cylinder_count():
     rng = np.random.default_rng(1)
-    # every cylinder's combustion reaches the microphone with its own delay (0.03 periods apart): no firing-lag links,
-    # the engine-cycle lags link them
-    offs = [0.0, 0.03, 0.06, 0.015]
-    u = _train(rng, 4000, 0.003, offsets=offs)
-    assert np.mean(R.commanded_train(u, 4)) > 0.97
-    assert np.mean(R.commanded_train(u, 1)) < 0.05  # without the cycle lags they would pass as rattle
-    # cylinder 1 misfires: one firing in four missing, the others keep 3 of their 4 links
-    k = np.arange(4000)
-    u = np.sort((k + 0.3 + rng.normal(0.0, 0.003, k.size))[k % 4 != 0])
-    assert np.mean(R.commanded_train(u, 4)) > 0.97
+    deg = 180.0
+    # every cylinder's combustion reaches the microphone with its own delay (0.03 periods apart): firing to firing the
+    # train scatters, engine cycle to engine cycle it repeats
+    u = _train(rng, 800, 0.5 / deg, offsets=[0.0, 0.03, 0.06, 0.015])
+    assert R.commanded_train(u, 4, deg)
+    assert not R.commanded_train(u, 1, deg)
+    # cylinder 1 misfires: one firing in four missing
+    k = np.arange(800)
+    u = np.sort((k + 0.3 + rng.normal(0.0, 0.5 / deg, k.size))[k % 4 != 0])
+    assert R.commanded_train(u, 4, deg)
+    # the threshold is in crank degrees: 0.7 deg CA is 0.0058 of a six-cylinder's 120 deg firing period and
+    # 0.0078 of an eight-cylinder's 90 deg, still combustion; 2 deg CA is not
+    for cyl in (6, 8):
+        d = 720.0 / cyl
+        assert R.commanded_train(_train(rng, 600, 0.7 / d), cyl, d)
+        assert not R.commanded_train(_train(rng, 600, 2.0 / d), cyl, d)
 
 
 def test_the_low_pass_profile():
@@ -86,7 +93,7 @@ def test_combustion_bursts_of_the_test_generator_are_not_low_pass_impacts():
         assert straightness_off - without > 0.3 * DUR * F_FIRE
 
 
-def _stage_rattle(seed, snr_db, stage=True, jitter=0.03):
+def _stage_rattle(seed, snr_db, stage=True, jitter=0.03, f_fire=F_FIRE):
     """A single-sided rattle (one impact per firing period at 0.3 of it, jitter 3 %, impulses lognormal 0.3) ringing
     four housing modes (1.3-5.1 kHz, 2 % damping), through a 450 Hz stage of damping 0.1 (T = wb^2 / (s^2 + 2 zb wb s
     + wb^2), bilinear) or directly, over noise falling at 20 dB/decade above 3 kHz, at ``snr_db`` band SNR in 1-7 kHz:
@@ -101,8 +108,8 @@ def _stage_rattle(seed, snr_db, stage=True, jitter=0.03):
         wb, zb = 2 * math.pi * 450.0, 0.1
         b, a = bilinear([wb**2], [1.0, 2 * zb * wb, wb**2], FS)
         ir = lfilter(b, a, np.concatenate([ir, np.zeros(ir.size)]))
-    m = int(DUR * F_FIRE)
-    times = (np.arange(m) + 0.3 + rng.normal(0.0, jitter, m)) / F_FIRE
+    m = int(DUR * f_fire)
+    times = (np.arange(m) + 0.3 + rng.normal(0.0, jitter, m)) / f_fire
     times = times[(times > 0.05) & (times < DUR - 0.1)]
     x_imp = np.zeros(n)
     for ti, amp in zip(times, rng.lognormal(0.0, 0.3, times.size)):
@@ -130,11 +137,12 @@ class _MP:
             setattr(obj, name, value)
 
 
-def _found(x, monkeypatch=None, rpm=RPM, **settings):
+def _found(x, monkeypatch=None, rpm=RPM, cylinders=4, **settings):
     """Impacts the analysis finds (speed given), with rattle-module constants set for the call."""
     for k, v in settings.items():
         monkeypatch.setattr(R, k, v)
-    n = analyze_array(x, FS, speed=SpeedSource(rpm=rpm), with_orders=False).features.n_impacts
+    n = analyze_array(x, FS, speed=SpeedSource(rpm=rpm), cylinders=cylinders,
+                      with_orders=False).features.n_impacts
     if settings:
         monkeypatch.undo()
     return n
@@ -155,20 +163,19 @@ def test_impacts_through_a_stage_are_found(seed, monkeypatch):
     assert _found(x) == pytest.approx(_found(x, monkeypatch, IMPACT_LOWPASS_TOP_DB=math.inf), abs=0.05 * n_true)
 
 
-def test_a_periodic_stage_path_train_is_set_aside_as_commanded(monkeypatch):
-    """The same stage-path impacts repeating within the combustion's timing scatter (0.3 % of the period) are what a
-    combustion click or injector tick through the same structure gives: set aside, but for those of the train's events
-    whose neighbours the detector missed.  With a fraction q of the train detected (the set-aside off), an event keeps
-    3 of its 4 links in one lag unit with probability b = 4 q^3 (1 - q) + q^4, so about (1 - b)^2 of the detected remain."""
-    x, n_true = _stage_rattle(0, 9.0, jitter=0.003)
-    n_all = _found(x, monkeypatch, COMMANDED_MIN_LINKS=99)
-    q = n_all / n_true
-    b = 4 * q**3 * (1 - q) + q**4
-    expect = n_all * (1 - b) ** 2
-    kept = _found(x)
-    assert q > 0.5  # the low-pass events are found ...
-    assert kept <= expect + 3 * math.sqrt(expect)  # ... and set aside as the binomial says
-    assert kept < 0.3 * n_all
+@pytest.mark.parametrize("cylinders,base_rpm,rpm_error", [(4, RPM, 0.0), (4, RPM, 0.01), (6, 600.0, 0.0)])
+def test_a_periodic_stage_path_train_is_set_aside_as_commanded(cylinders, base_rpm, rpm_error, monkeypatch):
+    """The same stage-path impacts repeating within the combustion's timing scatter (0.3 % of the firing period: 0.54
+    deg CA on a four-cylinder) are what a combustion click or an injector tick through the same structure gives: all
+    of the low-pass events are set aside, those the detector found and those it missed alike, also where the given
+    speed is 1 % off, and on a six-cylinder (firing order 3: the crank angle in firing periods, not revolutions)."""
+    f_fire = base_rpm / 60.0 * cylinders / 2.0  # the six-cylinder at 600 rpm: 30 firings per second, as at idle
+    x, n_true = _stage_rattle(0, 9.0, jitter=0.003, f_fire=f_fire)
+    rpm = base_rpm * (1.0 + rpm_error)
+    n_all = _found(x, monkeypatch, rpm, cylinders, COMMANDED_SCATTER_DEG=-1.0)  # nothing is commanded
+    three = _found(x, monkeypatch, rpm, cylinders, IMPACT_LOWPASS_TOP_DB=math.inf)
+    assert n_all > 0.4 * n_true + three  # precondition: the low-pass events are found (0.70, 0.46 of them) ...
+    assert _found(x, rpm=rpm, cylinders=cylinders) == three  # ... and set aside
 
 
 def test_the_renders_engine_noise_alone_is_not_a_train_of_impacts():
@@ -184,7 +191,7 @@ def test_the_renders_engine_noise_alone_is_not_a_train_of_impacts():
         x = EngineNoise(engine_noise_for(config.default(), speed_rpm=rpm), fs=FS, seed=1).block(int(DUR * FS))
         firings = DUR * rpm / 30.0
         three = _found(x, mp, rpm, IMPACT_LOWPASS_TOP_DB=math.inf)
-        assert _found(x, mp, rpm, LOWPASS_MAX_CURVATURE_DB=math.inf, COMMANDED_MIN_LINKS=99) > 0.6 * firings + three
+        assert _found(x, mp, rpm, LOWPASS_MAX_CURVATURE_DB=math.inf, COMMANDED_SCATTER_DEG=-1.0) > 0.6 * firings + three
         assert _found(x, rpm=rpm) < 0.1 * firings
-        assert _found(x, mp, rpm, LOWPASS_MAX_CURVATURE_DB=math.inf) < 0.15 * firings  # the repetition alone
-        assert _found(x, mp, rpm, COMMANDED_MIN_LINKS=99) < 0.1 * firings  # the profile alone
+        assert _found(x, mp, rpm, LOWPASS_MAX_CURVATURE_DB=math.inf) < 0.1 * firings  # the repetition alone
+        assert _found(x, mp, rpm, COMMANDED_SCATTER_DEG=-1.0) < 0.1 * firings  # the profile alone

@@ -447,7 +447,7 @@ IMPACT_LOWPASS_TOP_DB = 3.0
 below it), the two lower ones :data:`IMPACT_MIN_SUBBAND_DB` or more and the top one at least this much [dB], is an
 impact heard through a shaft/bearing stage (docs/physics.md#transmission-stage): the stage's second-order low-pass
 leaves the spread of the rises over :data:`IMPACT_MAX_SPREAD_DB`, and the top sub-band near its background.  Such
-events count only with a crank angle, and only when they are not a commanded train (:func:`commanded_train`)."""
+events count only with a crank angle, and only when together they are not a commanded train (:func:`commanded_train`)."""
 LOWPASS_MAX_RISE_STEP_DB = 1.0
 """How much a sub-band's rise may exceed the one below it in a low-pass profile [dB] (:data:`IMPACT_LOWPASS_TOP_DB`)."""
 LOWPASS_MAX_CURVATURE_DB = 3.0
@@ -458,18 +458,13 @@ falls alike, so the stage's profile is straight (bending up nearer the resonance
 ends in the band (a 300-2500 Hz noise burst: falls of about 4 and 21 dB) falls off a cliff.  Measured: of the judge-style
 stage-path impacts over real idle recordings that the profile lets in (tuning seeds 500300-500339, 978 impacts) 92 %
 are within 3 dB (median -2.1 dB); of `engine_signal`'s 300-2500 Hz bursts 0-1 % (median 13.6 dB)."""
-COMMANDED_TOLERANCE = 0.01
-"""Tolerance of a commanded train's repetition [firing periods] (:func:`commanded_train`): 1.8 deg CA of a
-four-cylinder four-stroke.  A combustion event repeats within its timing scatter (0.5-1 deg CA: 0.003-0.006 of the
-firing period, the difference of two firings 0.004-0.008); a loose gear's impacts scatter by 1-5 % of the period."""
-COMMANDED_LAGS = (-2, -1, 1, 2)
-"""Firing periods at which a commanded event finds its train's other events (:func:`commanded_train`) ..."""
-COMMANDED_MIN_LINKS = 3
-"""... at least this many of them, in firing periods or in engine cycles (a misfiring cylinder leaves one gap next to
-two of its neighbours' events).  A rattle impact of timing scatter s (in firing periods) links to an event one lag
-away with probability about p = erf(0.01 / (2 s)) at full occupancy: 0.52 at s = 0.01, 0.19 at s = 0.03; 3 of 4 links
-in one lag unit, 4 p^3 (1 - p) + p^4, in either of the two, set aside about 57 % and 5 % of its low-pass impacts
-(docs/physics.md#lowpass-impacts)."""
+COMMANDED_SCATTER_DEG = 1.0
+"""Timing scatter [deg CA] at or under which the low-pass events of a record are one commanded train
+(:func:`commanded_train`): combustion repeats within its timing scatter, 0.5-1 deg CA (an injector's commanded start
+within less), while a loose gear's free flights vary from cycle to cycle; a rattle that sticks and is released by
+every firing repeats with the combustion itself and is set aside with it (its three-band impacts still count)."""
+COMMANDED_MIN_TRIPLES = 10
+"""Triples (:func:`timing_scatter`) a train needs before it is judged commanded."""
 
 
 def lowpass_profile(excess: np.ndarray) -> np.ndarray:
@@ -486,30 +481,29 @@ def lowpass_profile(excess: np.ndarray) -> np.ndarray:
             & (capped[:, -1] >= IMPACT_LOWPASS_TOP_DB))
 
 
-def commanded_train(u: np.ndarray, cylinders: int = 1, tol: float = COMMANDED_TOLERANCE) -> np.ndarray:
-    """Whether each event (at ``u`` firing periods of the crank angle, sorted) repeats with the firing: it has events
-    at :data:`COMMANDED_LAGS` firing periods from it within ``tol`` at at least :data:`COMMANDED_MIN_LINKS` of them,
-    or at as many of the same lags in engine cycles (``cylinders`` firings: each cylinder's combustion repeats with
-    its own delay to the microphone and its own waveform, whose envelope peaks a few hundredths of a period apart).
+def commanded_train(u: np.ndarray, cylinders: int = 1, firing_period_deg: float = 180.0) -> bool:
+    """Whether events at crank angles ``u`` [firing periods, increasing] repeat as one commanded train: their timing
+    scatter (:func:`timing_scatter`, second differences: free of the speed and of its error) is at most
+    :data:`COMMANDED_SCATTER_DEG`, counted from firing to firing or from engine cycle to engine cycle (``cylinders``
+    firings: each cylinder's combustion reaches the microphone with its own delay), on at least
+    :data:`COMMANDED_MIN_TRIPLES` triples.
 
-    A train repeating within the combustion's timing scatter is commanded by the combustion (its noise, an injector
-    tick); a loose gear's impacts scatter more (:data:`COMMANDED_TOLERANCE`).
+    The train is judged as a whole: one detected in part (faint events, a misfire) is as commanded as a whole one.
+    ``firing_period_deg``: the firing period in crank degrees (720 / N four-stroke, 360 / N two-stroke).
     """
     u = np.asarray(u, dtype=float)
-    out = np.zeros(u.size, dtype=bool)
-    if u.size < 2:
-        return out
-    for unit in sorted({1, max(1, int(cylinders))}):
-        links = np.zeros(u.size, dtype=int)
-        for lag in COMMANDED_LAGS:
-            lo = np.searchsorted(u, u + lag * unit - tol, side="left")
-            hi = np.searchsorted(u, u + lag * unit + tol, side="right")
-            links += hi > lo
-        out |= links >= COMMANDED_MIN_LINKS
-    return out
+    if u.size < 3:
+        return False
+    units = sorted({1, max(1, int(cylinders))})
+    for unit in units:
+        s, n = timing_scatter(u / unit)
+        if n >= COMMANDED_MIN_TRIPLES and s * unit * firing_period_deg <= COMMANDED_SCATTER_DEG:
+            return True
+    return False
 
 
-def impacts(inp: "RattleInputs", f_fire: float, firing_cycles: np.ndarray | None = None, cylinders: int = 1) -> np.ndarray:
+def impacts(inp: "RattleInputs", f_fire: float, firing_cycles=None, cylinders: int = 1,
+            firing_period_deg: float = 180.0) -> np.ndarray:
     """Impacts of the impact-band envelope: candidate peaks (:func:`detect_impacts`) that ring the
     band and start abruptly (:func:`impact_stages`).
 
@@ -521,10 +515,10 @@ def impacts(inp: "RattleInputs", f_fire: float, firing_cycles: np.ndarray | None
     and at 9 dB it passed 60-75 % of synthetic bursts (into the peak: 25 %), which doubled the
     "impacts" found in rendered engine noise.
 
-    With the crank angle (``firing_cycles``), an abrupt event of the low-pass profile of a shaft/bearing stage
-    (:func:`lowpass_profile`) is an impact too, unless it repeats with the firing within the combustion's timing
-    scatter (:func:`commanded_train`, judged among all the impacts): the project's own engine noise and
-    a diesel's combustion clatter ring the lower sub-bands as abruptly, once per firing at one crank angle.
+    With the crank angle (``firing_cycles``), the abrupt events of the straight low-pass profile of a shaft/bearing
+    stage (:func:`lowpass_profile`) are impacts too, unless together they repeat as one commanded train
+    (:func:`commanded_train`): combustion clatter and injector ticks through such a path ring the lower sub-bands as
+    abruptly, once per firing at one crank angle.
 
     Parameters
     ----------
@@ -532,11 +526,13 @@ def impacts(inp: "RattleInputs", f_fire: float, firing_cycles: np.ndarray | None
         Band envelope and sub-band envelopes.
     f_fire : float
         Firing frequency [Hz] (or the period candidate's rate), which sets the refractory time.
-    firing_cycles : ndarray, optional
-        Firing periods of the crank angle at the envelope samples (``firing order x theta / 2 pi``); None:
-        no low-pass events (no crank angle to judge their repetition by).
+    firing_cycles : array-like, optional
+        Firing periods of the crank angle at the envelope samples (``firing order x theta / 2 pi``), indexable by an
+        integer array; None: no low-pass events (no crank angle to judge their repetition by).
     cylinders : int
         Firings per engine cycle (:func:`commanded_train`).
+    firing_period_deg : float
+        Firing period [deg CA] (:func:`commanded_train`).
 
     Returns
     -------
@@ -546,14 +542,21 @@ def impacts(inp: "RattleInputs", f_fire: float, firing_cycles: np.ndarray | None
     events, raw, abrupt = _impact_stages(inp, f_fire)
     if raw is None:
         return events[abrupt]
-    ring = ringing_subbands(np.minimum(raw, EXCESS_CAP_DB))
+    ring = abrupt & ringing_subbands(np.minimum(raw, EXCESS_CAP_DB))
     if firing_cycles is None:
-        return events[abrupt & ring]
+        return events[ring]
     low = abrupt & ~ring & lowpass_profile(raw)
-    cand = events[abrupt & (ring | low)]
-    u = np.asarray(firing_cycles[np.minimum(cand, len(firing_cycles) - 1)], dtype=float) if cand.size else np.zeros(0)
-    cmd = commanded_train(u, cylinders)
-    return cand[~(cmd & low[abrupt & (ring | low)])]
+    if low.any():
+        lp = events[low]
+        n = len(firing_cycles)
+        i = np.minimum(lp, n - 2) if n > 1 else np.zeros_like(lp)
+        # the crank angle at each event's sub-sample peak (the 4 kHz grid alone is 0.35 deg CA of jitter at idle)
+        frac = np.clip(_peak_positions(np.asarray(inp.env), lp) - i, 0.0, 1.0)
+        u0 = np.asarray(firing_cycles[i], dtype=float)
+        u = u0 + frac * (np.asarray(firing_cycles[np.minimum(i + 1, n - 1)], dtype=float) - u0)
+        if commanded_train(u, cylinders, firing_period_deg):
+            low[:] = False
+    return events[ring | low]
 
 
 def impact_stages(inp: "RattleInputs", f_fire: float) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
@@ -1002,7 +1005,8 @@ def rattle_features(
     env = np.asarray(inp.env)
     dur = env.size / inp.fs_env
     f_fire = fo * float(np.median(rpm_env)) / 60.0 if np.size(rpm_env) else 1.0
-    pk = impacts(inp, f_fire, firing_cycles=_FiringCycles(theta_env, fo), cylinders=cylinders)
+    pk = impacts(inp, f_fire, firing_cycles=_FiringCycles(theta_env, fo), cylinders=cylinders,
+                 firing_period_deg=360.0 / fo)
     n_fire = max(float(fo * (theta_env[-1] - theta_env[0]) / (2 * math.pi)), 1e-9) if env.size > 1 else 1e-9
     m = float(np.mean(env, dtype=float)) if env.size else 0.0
     # the firing-order modulation and the impacts' phases are judged per chunk (chunked_locking: a

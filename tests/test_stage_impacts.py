@@ -178,6 +178,17 @@ def test_a_periodic_stage_path_train_is_set_aside_as_commanded(cylinders, base_r
     assert _found(x, rpm=rpm, cylinders=cylinders) == three  # ... and set aside
 
 
+def test_the_speed_free_path_has_no_low_pass_impacts(monkeypatch):
+    """Without a crank angle, and without three-band impacts to give the record its own period, nothing judges the
+    low-pass events' repetition: the speed-free evidence counts the three-band impacts only (here none), while the
+    crank-angle features count the stage-path ones."""
+    x, n_true = _stage_rattle(0, 9.0)
+    r = analyze_array(x, FS, speed=SpeedSource(rpm=RPM), with_orders=False, speed_free=True)
+    free, _ = r.extra["speed_free"]
+    assert r.features.n_impacts >= 0.5 * n_true
+    assert free.n_impacts == _found(x, monkeypatch, IMPACT_LOWPASS_TOP_DB=math.inf) == 0
+
+
 def test_the_renders_engine_noise_alone_is_not_a_train_of_impacts():
     """The render's engine noise clicks once per firing (its 2 deg CA pressure rise), abruptly, with sub-band rises that
     fall from the lowest sub-band to the highest: 140-200 such events in 6 s at 700-1000 rpm.  Two things set them

@@ -491,7 +491,7 @@ def commanded_train(u: np.ndarray, cylinders: int = 1, firing_period_deg: float 
     The train is judged as a whole: one detected in part (faint events, a misfire) is as commanded as a whole one.
     ``firing_period_deg``: the firing period in crank degrees (720 / N four-stroke, 360 / N two-stroke).
     """
-    u = np.asarray(u, dtype=float)
+    u = np.sort(np.asarray(u, dtype=float))
     if u.size < 3:
         return False
     units = sorted({1, max(1, int(cylinders))})
@@ -983,7 +983,7 @@ class _FiringCycles:
 
 def rattle_features(
     inp: RattleInputs, theta_env: np.ndarray, rpm_env: np.ndarray, *, cylinders: int = 4, strokes: int = 4,
-    n_bins: int = 36,
+    n_bins: int = 36, lowpass: bool = True,
 ) -> RattleFeatures:
     """Compute the rattle features.
 
@@ -1000,12 +1000,14 @@ def rattle_features(
         Engine layout.
     n_bins : int
         Bins of the firing-cycle phase histogram.
+    lowpass : bool
+        Count the low-pass impacts of a shaft/bearing stage (:func:`impacts` with the crank angle ``theta_env``).
     """
     fo = cylinders / (strokes / 2.0)
     env = np.asarray(inp.env)
     dur = env.size / inp.fs_env
     f_fire = fo * float(np.median(rpm_env)) / 60.0 if np.size(rpm_env) else 1.0
-    pk = impacts(inp, f_fire, firing_cycles=_FiringCycles(theta_env, fo), cylinders=cylinders,
+    pk = impacts(inp, f_fire, firing_cycles=_FiringCycles(theta_env, fo) if lowpass else None, cylinders=cylinders,
                  firing_period_deg=360.0 / fo)
     n_fire = max(float(fo * (theta_env[-1] - theta_env[0]) / (2 * math.pi)), 1e-9) if env.size > 1 else 1e-9
     m = float(np.mean(env, dtype=float)) if env.size else 0.0
@@ -1415,7 +1417,10 @@ def speed_free_features(inp: RattleInputs, *, cylinders: int = 4, strokes: int =
     f_use = f_self if f_self > 0 else fo * 800.0 / 60.0
     psi = own_period_phase(pk0 / inp.fs_env, f_use, n, inp.fs_env)
     rpm = np.full(max(1, n // 64), 60.0 * f_use / fo)
-    feat = rattle_features(inp, psi / fo, rpm, cylinders=cylinders, strokes=strokes, n_bins=n_bins)
+    # the low-pass impacts are judged on the own period only when the three-band impacts gave one (a nominal 800 rpm
+    # phase cannot tell a commanded train from a scattered one)
+    feat = rattle_features(inp, psi / fo, rpm, cylinders=cylinders, strokes=strokes, n_bins=n_bins,
+                           lowpass=f_self > 0)
     dur = n / inp.fs_env
     span = min(dur, 4.0)  # impact_periodicity's chunk: independent rates are 1/span apart
     n_search = max(1.0, (min(OWN_PERIOD_RANGE_HZ[1], 0.45 * inp.fs_env) - OWN_PERIOD_RANGE_HZ[0]) * span)

@@ -339,7 +339,7 @@ three because the project's own engines are more impulsive than real ones: with 
 :func:`rattlediag.testing.synth.engine_signal` and of the render's engine noise pass as impacts, one per firing (the
 default render at 800 rpm with the rattle off: 107 "impacts" in 4 s, all locked), which breaks the round trips that
 check the detector.  What a stage leaves in the lower sub-bands is let in by the low-pass rule instead
-(:data:`IMPACT_LOWPASS_TOP_DB`), which judges the events' repetition, not each event."""
+(:data:`IMPACT_LOWPASS_TOP_DB`), which judges each event's profile and the events' repetition."""
 IMPACT_MIN_ONSET_ABRUPT_DB = 18.0
 """Onset rise on the event's rising edge [dB] (:func:`_onset_rise_db` with the edge window) that makes an
 event abrupt although the rise into its peak is small: through a shaft/bearing stage (docs/physics.md#transmission-stage)
@@ -349,8 +349,8 @@ growing over 1-2 ms rises 9-13 dB on its edge (10th-90th percentile of synthetic
 stage-path impacts rise 17-22 dB over its engine noise, 40-50 dB alone.  Letting such abrupt events ring
 only two adjacent sub-bands (the stage's low-pass leaves the 4-8 kHz one silent over engine noise) was
 tried and dropped: the project's synthetic combustion bursts (0.5 ms rise, 300-2500 Hz) passed as
-impacts, and a diesel's combustion noise can be as abrupt (their repetition tells them apart:
-:func:`commanded_train`)."""
+impacts, and a diesel's combustion noise can be as abrupt (their profile and their repetition tell them apart:
+:func:`lowpass_profile`, :func:`commanded_train`)."""
 
 
 IMPACT_ONSET_S = 2e-3
@@ -547,11 +547,11 @@ def impacts(inp: "RattleInputs", f_fire: float, firing_cycles=None, cylinders: i
         return events[ring]
     low = abrupt & ~ring & lowpass_profile(raw)
     if low.any():
-        lp = events[low]
         n = len(firing_cycles)
-        i = np.minimum(lp, n - 2) if n > 1 else np.zeros_like(lp)
         # the crank angle at each event's sub-sample peak (the 4 kHz grid alone is 0.35 deg CA of jitter at idle)
-        frac = np.clip(_peak_positions(np.asarray(inp.env), lp) - i, 0.0, 1.0)
+        pos = np.clip(_peak_positions(np.asarray(inp.env), events[low]), 0.0, max(n - 1, 0))
+        i = np.clip(np.floor(pos).astype(int), 0, max(n - 2, 0))
+        frac = np.clip(pos - i, 0.0, 1.0)
         u0 = np.asarray(firing_cycles[i], dtype=float)
         u = u0 + frac * (np.asarray(firing_cycles[np.minimum(i + 1, n - 1)], dtype=float) - u0)
         if commanded_train(u, cylinders, firing_period_deg):

@@ -42,9 +42,9 @@ def main(argv=None) -> int:
     kept: dict = {}
     impacts = R.impacts
 
-    def spy(inp, f, firing_cycles=None, cylinders=1):
-        out = impacts(inp, f, firing_cycles, cylinders)
-        if firing_cycles is not None:  # the impacts of the verdict's features (with the crank angle)
+    def spy(inp, f, theta_env=None, **layout):
+        out = impacts(inp, f, theta_env, **layout)
+        if theta_env is not None:  # the impacts of the verdict's features (with the crank angle)
             kept["s"] = out / inp.fs_env
         return out
 

@@ -76,7 +76,7 @@ def test_the_low_pass_profile():
     assert R.lowpass_profile(ex).tolist() == [True, True, False, False, False, False, True, True]
 
 
-def test_combustion_bursts_of_the_test_generator_are_not_low_pass_impacts():
+def test_combustion_bursts_of_the_test_generator_are_not_low_pass_impacts(monkeypatch):
     """engine_signal's combustion noise (a fresh 300-2500 Hz noise burst after each firing, 14 dB over the floor) rings
     the lower sub-bands abruptly, and its envelope peak scatters with the noise like a loose gear's impacts: what sets
     it apart is the band edge its profile falls off (:data:`rattlediag.analysis.rattle.LOWPASS_MAX_CURVATURE_DB`)."""
@@ -85,8 +85,8 @@ def test_combustion_bursts_of_the_test_generator_are_not_low_pass_impacts():
     for seed in range(3):
         s = engine_signal(fs=FS, duration_s=DUR, rpm=RPM, seed=seed)
         with_rule = _found(s.p)
-        without = _found(s.p, _MP(), IMPACT_LOWPASS_TOP_DB=math.inf)
-        straightness_off = _found(s.p, _MP(), LOWPASS_MAX_CURVATURE_DB=math.inf)
+        without = _found(s.p, monkeypatch, IMPACT_LOWPASS_TOP_DB=math.inf)
+        straightness_off = _found(s.p, monkeypatch, LOWPASS_MAX_CURVATURE_DB=math.inf)
         # the bursts that ring all three sub-bands are the three-band rule's (0.08-0.11 per firing); the low-pass
         # rule adds under 0.02 per firing, and without the curvature limit 0.5-0.65 (0.61-0.75 in all)
         assert with_rule - without < 0.02 * DUR * F_FIRE
@@ -119,22 +119,6 @@ def _stage_rattle(seed, snr_db, stage=True, jitter=0.03, f_fire=F_FIRE):
     band = butter(4, [1000.0, 7000.0], btype="band", fs=FS, output="sos")
     g = math.sqrt(np.mean(sosfilt(band, bg) ** 2) * 10 ** (snr_db / 10) / np.mean(sosfilt(band, x_imp) ** 2))
     return bg + g * x_imp, times.size
-
-
-class _MP:
-    """A minimal monkeypatch for use outside a test's own fixture (set, then undo)."""
-
-    def __init__(self):
-        self._saved = []
-
-    def setattr(self, obj, name, value):
-        self._saved.append((obj, name, getattr(obj, name)))
-        setattr(obj, name, value)
-
-    def undo(self):
-        while self._saved:
-            obj, name, value = self._saved.pop()
-            setattr(obj, name, value)
 
 
 def _found(x, monkeypatch=None, rpm=RPM, cylinders=4, **settings):
@@ -189,7 +173,7 @@ def test_the_speed_free_path_has_no_low_pass_impacts(monkeypatch):
     assert free.n_impacts == _found(x, monkeypatch, IMPACT_LOWPASS_TOP_DB=math.inf) == 0
 
 
-def test_the_renders_engine_noise_alone_is_not_a_train_of_impacts():
+def test_the_renders_engine_noise_alone_is_not_a_train_of_impacts(monkeypatch):
     """The render's engine noise clicks once per firing (its 2 deg CA pressure rise), abruptly, with sub-band rises that
     fall from the lowest sub-band to the highest: 140-200 such events in 6 s at 700-1000 rpm.  Two things set them
     aside, each on its own: their fall is not straight (the click's spectrum ends inside the band), and they repeat
@@ -197,12 +181,11 @@ def test_the_renders_engine_noise_alone_is_not_a_train_of_impacts():
     from rattlediag import config
     from rattlediag.synthesis.engine_noise import EngineNoise, engine_noise_for
 
-    mp = _MP()
     for rpm in (700.0, 1000.0):
         x = EngineNoise(engine_noise_for(config.default(), speed_rpm=rpm), fs=FS, seed=1).block(int(DUR * FS))
         firings = DUR * rpm / 30.0
-        three = _found(x, mp, rpm, IMPACT_LOWPASS_TOP_DB=math.inf)
-        assert _found(x, mp, rpm, LOWPASS_MAX_CURVATURE_DB=math.inf, COMMANDED_SCATTER_DEG=-1.0) > 0.6 * firings + three
+        three = _found(x, monkeypatch, rpm, IMPACT_LOWPASS_TOP_DB=math.inf)
+        assert _found(x, monkeypatch, rpm, LOWPASS_MAX_CURVATURE_DB=math.inf, COMMANDED_SCATTER_DEG=-1.0) > 0.6 * firings + three
         assert _found(x, rpm=rpm) < 0.1 * firings
-        assert _found(x, mp, rpm, LOWPASS_MAX_CURVATURE_DB=math.inf) < 0.1 * firings  # the repetition alone
-        assert _found(x, mp, rpm, COMMANDED_SCATTER_DEG=-1.0) < 0.1 * firings  # the profile alone
+        assert _found(x, monkeypatch, rpm, LOWPASS_MAX_CURVATURE_DB=math.inf) < 0.1 * firings  # the repetition alone
+        assert _found(x, monkeypatch, rpm, COMMANDED_SCATTER_DEG=-1.0) < 0.1 * firings  # the profile alone

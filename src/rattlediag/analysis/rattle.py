@@ -502,8 +502,7 @@ def commanded_train(u: np.ndarray, cylinders: int = 1, firing_period_deg: float 
     return False
 
 
-def impacts(inp: "RattleInputs", f_fire: float, firing_cycles=None, cylinders: int = 1,
-            firing_period_deg: float = 180.0) -> np.ndarray:
+def impacts(inp: "RattleInputs", f_fire: float, theta_env=None, *, cylinders: int = 4, strokes: int = 4) -> np.ndarray:
     """Impacts of the impact-band envelope: candidate peaks (:func:`detect_impacts`) that ring the
     band and start abruptly (:func:`impact_stages`).
 
@@ -515,7 +514,7 @@ def impacts(inp: "RattleInputs", f_fire: float, firing_cycles=None, cylinders: i
     and at 9 dB it passed 60-75 % of synthetic bursts (into the peak: 25 %), which doubled the
     "impacts" found in rendered engine noise.
 
-    With the crank angle (``firing_cycles``), the abrupt events of the straight low-pass profile of a shaft/bearing
+    With the crank angle (``theta_env``), the abrupt events of the straight low-pass profile of a shaft/bearing
     stage (:func:`lowpass_profile`) are impacts too, unless together they repeat as one commanded train
     (:func:`commanded_train`): combustion clatter and injector ticks through such a path ring the lower sub-bands as
     abruptly, once per firing at one crank angle.
@@ -526,13 +525,12 @@ def impacts(inp: "RattleInputs", f_fire: float, firing_cycles=None, cylinders: i
         Band envelope and sub-band envelopes.
     f_fire : float
         Firing frequency [Hz] (or the period candidate's rate), which sets the refractory time.
-    firing_cycles : array-like, optional
-        Firing periods of the crank angle at the envelope samples (``firing order x theta / 2 pi``), indexable by an
-        integer array; None: no low-pass events (no crank angle to judge their repetition by).
-    cylinders : int
-        Firings per engine cycle (:func:`commanded_train`).
-    firing_period_deg : float
-        Firing period [deg CA] (:func:`commanded_train`).
+    theta_env : array-like, optional
+        Crank angle at the envelope samples [rad] (an array or a
+        :class:`~rattlediag.analysis.rpm.CrankAngleOnSamples`); None: no low-pass events (no crank angle to judge
+        their repetition by).
+    cylinders, strokes : int
+        Engine layout (:func:`commanded_train`: firings per engine cycle, the firing period in crank degrees).
 
     Returns
     -------
@@ -543,18 +541,14 @@ def impacts(inp: "RattleInputs", f_fire: float, firing_cycles=None, cylinders: i
     if raw is None:
         return events[abrupt]
     ring = abrupt & ringing_subbands(np.minimum(raw, EXCESS_CAP_DB))
-    if firing_cycles is None:
+    if theta_env is None:
         return events[ring]
     low = abrupt & ~ring & lowpass_profile(raw)
     if low.any():
-        n = len(firing_cycles)
+        fo = cylinders / (strokes / 2.0)
         # the crank angle at each event's sub-sample peak (the 4 kHz grid alone is 0.35 deg CA of jitter at idle)
-        pos = np.clip(_peak_positions(np.asarray(inp.env), events[low]), 0.0, max(n - 1, 0))
-        i = np.clip(np.floor(pos).astype(int), 0, max(n - 2, 0))
-        frac = np.clip(pos - i, 0.0, 1.0)
-        u0 = np.asarray(firing_cycles[i], dtype=float)
-        u = u0 + frac * (np.asarray(firing_cycles[np.minimum(i + 1, n - 1)], dtype=float) - u0)
-        if commanded_train(u, cylinders, firing_period_deg):
+        u = _firing_cycles_at_peaks(np.asarray(inp.env), events[low], theta_env, fo)
+        if commanded_train(u, cylinders, 360.0 / fo):
             low[:] = False
     return events[ring | low]
 
@@ -783,6 +777,11 @@ def _periodicity_chunks(t: np.ndarray, chunk_s: float = 4.0, max_chunks: int = 6
     return span, out
 
 
+def _gamma_sf(u: float, c: int) -> float:
+    """Survival function of Gamma(c, 1) at ``u`` (integer ``c`` >= 1): ``exp(-u) sum_{j<c} u^j / j!``."""
+    return math.exp(-u) * sum(u**j / math.factorial(j) for j in range(c))
+
+
 def periodicity_p(t_s: np.ndarray, f_hz: float, *, weights: np.ndarray | None = None, chunk_s: float = 4.0,
                   max_chunks: int = 6, resultant: bool = False):
     """p-value of the periodicity of impact times at one rate, over the chunks of :func:`impact_periodicity`.
@@ -817,8 +816,7 @@ def periodicity_p(t_s: np.ndarray, f_hz: float, *, weights: np.ndarray | None = 
     zs = [(np.sum(tc[:, 1] * np.exp(2j * math.pi * f_hz * tc[:, 0])), tc[:, 1]) for tc in chunks]
     u = float(sum(abs(z) ** 2 / np.sum(w_ * w_) for z, w_ in zs))
     c = len(chunks)
-    # survival of Gamma(c, 1): exp(-u) sum_{j<c} u^j / j!
-    p = float(min(1.0, math.exp(-u) * sum(u**j / math.factorial(j) for j in range(c))))
+    p = float(min(1.0, _gamma_sf(u, c)))
     if resultant:
         return p, float(np.mean([abs(z) / max(np.sum(w_), 1e-300) for z, w_ in zs]))
     return p
@@ -968,17 +966,14 @@ def _resonances(inp: RattleInputs, pk: np.ndarray, floor: float) -> int:
     return resonance_count(f, p_imp, p_bg, inp.band_hz)
 
 
-class _FiringCycles:
-    """``fo theta / 2 pi`` at the indices asked for (no float64 copy of a long crank angle)."""
-
-    def __init__(self, theta: np.ndarray, fo: float):
-        self.theta, self.fo = theta, float(fo)
-
-    def __len__(self) -> int:
-        return len(self.theta)
-
-    def __getitem__(self, i):
-        return self.fo * np.asarray(self.theta[i], dtype=float) / (2 * math.pi)
+def _firing_cycles_at_peaks(env: np.ndarray, pk: np.ndarray, theta_env, fo: float) -> np.ndarray:
+    """The crank angle at the envelope peaks ``pk`` refined to a fraction of a sample (:func:`_peak_positions`), in
+    firing periods (``fo theta / 2 pi``, ``fo`` the firing order), interpolated between the samples of ``theta_env``
+    [rad] (an array or a :class:`~rattlediag.analysis.rpm.CrankAngleOnSamples`, read at the samples asked for)."""
+    pos = _peak_positions(env, pk)
+    i0 = np.clip(np.floor(pos).astype(int), 0, env.size - 2)
+    th0, th1 = np.asarray(theta_env[i0], dtype=float), np.asarray(theta_env[i0 + 1], dtype=float)
+    return fo * (th0 + (pos - i0) * (th1 - th0)) / (2 * math.pi)
 
 
 def rattle_features(
@@ -1007,8 +1002,7 @@ def rattle_features(
     env = np.asarray(inp.env)
     dur = env.size / inp.fs_env
     f_fire = fo * float(np.median(rpm_env)) / 60.0 if np.size(rpm_env) else 1.0
-    pk = impacts(inp, f_fire, firing_cycles=_FiringCycles(theta_env, fo) if lowpass else None, cylinders=cylinders,
-                 firing_period_deg=360.0 / fo)
+    pk = impacts(inp, f_fire, theta_env if lowpass else None, cylinders=cylinders, strokes=strokes)
     n_fire = max(float(fo * (theta_env[-1] - theta_env[0]) / (2 * math.pi)), 1e-9) if env.size > 1 else 1e-9
     m = float(np.mean(env, dtype=float)) if env.size else 0.0
     # the firing-order modulation and the impacts' phases are judged per chunk (chunked_locking: a
@@ -1056,10 +1050,7 @@ def rattle_features(
     multi = float(np.mean(counts >= 2)) if counts.size else 0.0
     amp_sd = float(np.std(np.log(np.maximum(env[pk].astype(float), 1e-30)))) if pk.size >= 3 else 0.0
     if pk.size >= 3 and env.size >= 2:  # the impacts' instants as crank angle [firing periods], between samples
-        pos = _peak_positions(env, pk)
-        i0 = np.clip(np.floor(pos).astype(int), 0, env.size - 2)
-        th0, th1 = np.asarray(theta_env[i0], dtype=float), np.asarray(theta_env[i0 + 1], dtype=float)
-        t_scatter, n_triples = timing_scatter(fo * (th0 + (pos - i0) * (th1 - th0)) / (2 * math.pi))
+        t_scatter, n_triples = timing_scatter(_firing_cycles_at_peaks(env, pk, theta_env, fo))
     else:
         t_scatter, n_triples = timing_scatter(np.zeros(0))
     cyc_len = 2 * math.pi * (strokes / 2.0)  # one engine cycle [rad]
@@ -1749,8 +1740,7 @@ def impact_rate_p(feat: RattleFeatures, f_min: float = 5.0, f_max: float = 400.0
     span = min(dur, 4.0)
     c = min(6, max(1, int(dur // span)))
     u = c * feat.n_impacts * span / dur * feat.impact_rate_locking ** 2
-    p = math.exp(-u) * sum(u**j / math.factorial(j) for j in range(c))  # survival of Gamma(c, 1)
-    return float(min(1.0, p * max(1.0, (f_max - f_min) * span)))
+    return float(min(1.0, _gamma_sf(u, c) * max(1.0, (f_max - f_min) * span)))
 
 
 def non_engine_periodic(feat: RattleFeatures) -> bool:

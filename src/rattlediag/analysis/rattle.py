@@ -1838,21 +1838,30 @@ CALIBRATED_RULES = ("no_impacts", "sparse", "periodic_non_engine", "tick")
 
 
 def _rule_rates() -> dict | None:
-    """The shipped per-rule rates (``RULE_RATES`` of the trained model module), None when none is shipped."""
+    """The shipped calibration (``CALIBRATION`` of the trained model module, else its older ``RULE_RATES``), None
+    when none is shipped."""
     from . import _rattle_model
 
-    return getattr(_rattle_model, "RULE_RATES", None)
+    return getattr(_rattle_model, "CALIBRATION", None) or getattr(_rattle_model, "RULE_RATES", None)
 
 
-def rule_probability(reason: str, prob: float, rates: dict | None = None) -> float:
-    """The probability of a verdict a rule decided, calibrated.
+MODEL_REASONS = ("model", "speed_free")
+"""Reasons whose probability is the model's own (sharpened by its calibration, :func:`rule_probability`)."""
 
-    A rule (no impacts, sparse impacts, impulses at a non-engine rate) decides "no rattle" on evidence
-    that the detector found too little of a rattle, not on evidence that there is none: among the
-    training cases it decides, some are rattle the detector could not see (faint, masked, through a
-    low-pass path).  The probability stated is that rate (``RULE_RATES``, (k + 1) / (n + 2) over the
-    training cases, :func:`rattlediag.testing.training.rule_rates`), not a fixed cap; the rules that
-    claim a contradiction with neutral rattle (``not_locked``, ``speed_unreliable``) keep their caps.
+
+def rule_probability(reason: str, prob: float, rates: dict | None = None, *, p_model: float | None = None) -> float:
+    """The probability of a verdict, calibrated (:mod:`rattlediag.analysis.calibration`).
+
+    A rule (no impacts, sparse impacts, impulses at a non-engine rate, a repeating tick) decides "no rattle" on
+    evidence that the detector found too little of a rattle, not on evidence that there is none: among the
+    training cases it decides, some are rattle the detector could not see (faint, masked, through a low-pass path).
+    The probability stated is that rate, measured in the bin of the model's own probability ``p_model`` the record
+    falls in (the rules' cases the model rated high are rattle more often), shrunk toward the rule's pooled rate,
+    at most :data:`~rattlediag.analysis.calibration.RULE_PROB_CEILING`
+    (:func:`rattlediag.testing.training.rule_calibration`); a constant rate where only one is shipped
+    (``RULE_RATES``, (k + 1) / (n + 2)); the cap where none is.  The rules that claim a contradiction with neutral
+    rattle (``not_locked``, ``speed_unreliable``) keep their caps.  The model's own verdicts (:data:`MODEL_REASONS`)
+    have their logit scaled by the shipped sharpness (same decision: 1/2 stays 1/2).
 
     Parameters
     ----------
@@ -1861,11 +1870,21 @@ def rule_probability(reason: str, prob: float, rates: dict | None = None) -> flo
     prob : float
         The capped probability.
     rates : dict, optional
-        Reason -> rate [-]; default the shipped ``RULE_RATES``.
+        Reason -> constant rate [-] or calibration entry; default the shipped ``CALIBRATION`` (else
+        ``RULE_RATES``).
+    p_model : float, optional
+        The model's own probability for the record [-] (selects the rule's bin; None: the pooled rate).
     """
+    from .calibration import rule_rate, sharpen
+
     rates = _rule_rates() if rates is None else rates
-    if rates and reason in CALIBRATED_RULES and reason in rates:
-        return float(rates[reason])
+    if not rates or reason not in rates:
+        return prob
+    if reason in CALIBRATED_RULES:
+        return rule_rate(rates[reason], p_model)
+    entry = rates[reason]
+    if reason in MODEL_REASONS and isinstance(entry, dict) and "sharpness" in entry:
+        return sharpen(prob, float(entry["sharpness"]))
     return prob
 
 
@@ -2014,7 +2033,7 @@ def classify(feat: RattleFeatures, *, model: dict | None = None, speed_reliable:
             f"({feat.impacts_per_s:.3g} per s) whose own rate the speed estimate may have taken for the firing "
             f"(a bearing defect frequency, a tick), not judged neutral gear rattle (an idle phenomenon); give the "
             f"speed (rpm) to judge the lock")
-    prob = rule_probability(reason, prob, rule_rates)
+    prob = rule_probability(reason, prob, rule_rates, p_model=p_model)
     if speed_reliable and locked is False:  # the rate of a rule never lifts the "not locked" cap
         prob = min(prob, UNLOCKED_PROB_CAP)
     return _verdict(feat, prob, reason, reason == "model" and prob >= 0.5, conf_cap, locked, p_model, notes)
@@ -2110,6 +2129,6 @@ def classify_speed_free(feat: RattleFeatures, evidence: SpeedFreeEvidence, *,
                      f"{fo_txt} (a firing period candidate: {evidence.firing_rpm:.0f} rpm for the engine layout, or "
                      f"half: double-sided, or twice: once per revolution), in {100 * feat.firing_occupancy:.0f} % of its periods, phase resultant "
                      f"{feat.phase_locking_max:.2f}")
-    prob = rule_probability(reason, prob, rule_rates)
+    prob = rule_probability(reason, prob, rule_rates, p_model=p_model)
     return _verdict(feat, prob, reason, reason == "speed_free" and prob >= 0.5 and m is not None, conf_cap, None,
                     p_model, notes)

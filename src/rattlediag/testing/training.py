@@ -318,10 +318,12 @@ def _fit(X, y, l2):
     return fit_linear(X, y, l2=l2) if MODEL_KIND == "linear" else fit_quadratic(X, y, l2=l2)
 
 
-def write_model_module(model: dict, path, model_speed_free: dict | None = None, rule_rates: dict | None = None) -> None:
+def write_model_module(model: dict, path, model_speed_free: dict | None = None, rule_rates: dict | None = None,
+                       calibration: dict | None = None) -> None:
     """Write the models as the Python module ``_rattle_model.py`` (no data files needed): ``MODEL`` (features on
-    a reliable speed), ``MODEL_SPEED_FREE`` (features on the impulses' own period) and ``RULE_RATES``
-    (:func:`rule_rates`)."""
+    a reliable speed), ``MODEL_SPEED_FREE`` (features on the impulses' own period), ``RULE_RATES``
+    (:func:`rule_rates`: each rule's pooled rate) and ``CALIBRATION`` (:func:`calibration_table`: what the verdict
+    states), written to a temporary file and renamed (atomic)."""
     import pprint
     from pathlib import Path
 
@@ -333,7 +335,11 @@ def write_model_module(model: dict, path, model_speed_free: dict | None = None, 
         text += f"\nMODEL_SPEED_FREE = {pprint.pformat(model_speed_free, width=110, compact=True)}\n"
     if rule_rates is not None:
         text += f"\nRULE_RATES = {pprint.pformat(rule_rates, width=110, compact=True)}\n"
-    Path(path).write_text(text, encoding="utf-8")
+    if calibration is not None:
+        text += f"\nCALIBRATION = {pprint.pformat(calibration, width=110, compact=True)}\n"
+    tmp = Path(str(path) + ".tmp")
+    tmp.write_text(text, encoding="utf-8")
+    tmp.replace(path)
 
 
 RULE_RATE_MIN_CASES = 10
@@ -353,6 +359,96 @@ def rule_rates(y, verdicts) -> dict:
         k = np.array([v.reason == r for v in verdicts], dtype=bool)
         if int(np.sum(k)) >= RULE_RATE_MIN_CASES:
             out[r] = round(float((np.sum(y[k]) + 1) / (np.sum(k) + 2)), 3)
+    return out
+
+
+def rule_calibration(y, verdicts, *, edges=None, pseudo: float | None = None) -> dict:
+    """Each calibrated rule's rate of rattle in bins of the model's own probability (the verdicts'
+    ``model_probability``; :mod:`rattlediag.analysis.calibration`): per bin ``(k + A r) / (n + A)`` with ``A``
+    pseudo-cases (:data:`~rattlediag.analysis.calibration.RULE_PSEUDO_CASES`) at the rule's pooled Laplace rate
+    ``r = (K + 1) / (N + 2)``, made non-decreasing across the bins (pool adjacent violators; a weighted mean, so no bin
+    exceeds the largest shrunk rate), rounded to 3 digits.  Rules that decide fewer than :data:`RULE_RATE_MIN_CASES`
+    cases are left out (their caps apply).  Entry: ``{"edges", "rate", "n", "k", "pooled", "pseudo"}``."""
+    from ..analysis.calibration import MODEL_P_EDGES, RULE_PSEUDO_CASES, bin_index, shrunk_bin_rates
+    from ..analysis.rattle import CALIBRATED_RULES
+
+    edges = tuple(MODEL_P_EDGES if edges is None else edges)
+    pseudo = float(RULE_PSEUDO_CASES if pseudo is None else pseudo)
+    y = np.asarray(y, dtype=bool)
+    out = {}
+    for r in CALIBRATED_RULES:
+        sel = [i for i, v in enumerate(verdicts) if v.reason == r]
+        if len(sel) < RULE_RATE_MIN_CASES:
+            continue
+        pooled = (float(np.sum(y[sel])) + 1.0) / (len(sel) + 2.0)
+        n = [0] * (len(edges) - 1)
+        k = [0] * (len(edges) - 1)
+        for i in sel:
+            pm = verdicts[i].model_probability
+            j = bin_index(float(pm), edges) if pm is not None else bin_index(pooled, edges)
+            n[j] += 1
+            k[j] += int(y[i])
+        out[r] = {"edges": list(edges), "rate": [round(float(v), 3) for v in shrunk_bin_rates(k, n, pooled, pseudo)],
+                  "n": n, "k": k, "pooled": round(pooled, 3), "pseudo": pseudo}
+    return out
+
+
+SHARPNESS_MIN_CASES = 30
+"""The model's sharpness is fitted only on at least this many out-of-fold cases it decides (else 1: as fitted)."""
+
+
+def fit_sharpness(p, y) -> float:
+    """The factor ``b`` on the logit of the probabilities ``p`` that minimises the log loss on the labels ``y``
+    (bounded to :data:`~rattlediag.analysis.calibration.SHARPNESS_RANGE`), rounded to 3 digits."""
+    from scipy.optimize import minimize_scalar
+
+    from ..analysis.calibration import SHARPNESS_RANGE
+
+    p = np.clip(np.asarray(p, dtype=float), 1e-6, 1 - 1e-6)
+    z = np.log(p / (1 - p))
+    y = np.asarray(y, dtype=float)
+
+    def nll(b):
+        return float(np.sum(np.logaddexp(0.0, b * z) - y * b * z))
+
+    return round(float(minimize_scalar(nll, bounds=SHARPNESS_RANGE, method="bounded").x), 3)
+
+
+OOF_FOLDS = 5
+"""Folds of the out-of-fold verdicts the model's sharpness is fitted on (:func:`out_of_fold_verdicts`)."""
+
+
+def out_of_fold_verdicts(X, y, reliable, feats, *, l2: float = L2, folds: int = OOF_FOLDS, seed: int = 0) -> list:
+    """Every training case's verdict (with the rules' caps) by models fitted without its fold: the model's
+    probabilities as on cases it never saw (in-sample ones flatter it)."""
+    fold = np.random.default_rng(seed).integers(0, folds, len(y))
+    out: list = [None] * len(y)
+    for f in range(folds):
+        tr = fold != f
+        if not (~tr).any():
+            continue
+        m, m_sf = fit_models(X[tr], y[tr], [r for r, t in zip(reliable, tr) if t],
+                             [ff for ff, t in zip(feats, tr) if t], l2=l2)
+        v = _verdicts([ff for ff, t in zip(feats, tr) if not t], [r for r, t in zip(reliable, tr) if not t], m, m_sf, {})
+        for i, vv in zip(np.flatnonzero(~tr), v):
+            out[i] = vv
+    return out
+
+
+def calibration_table(y, verdicts, oof_verdicts=None) -> dict:
+    """What the shipped verdict states (``CALIBRATION``): the rules' binned rates (:func:`rule_calibration`, on the
+    training verdicts decided with the caps) and, for the model's own reasons ("model", "speed_free"), the logit
+    factor ``{"sharpness": b, "n": cases}`` fitted on the out-of-fold verdicts (:func:`fit_sharpness`; with fewer
+    than :data:`SHARPNESS_MIN_CASES` of a reason, none: as fitted)."""
+    from ..analysis.rattle import MODEL_REASONS
+
+    out = rule_calibration(y, verdicts)
+    y = np.asarray(y, dtype=bool)
+    for reason in MODEL_REASONS:
+        src = oof_verdicts if oof_verdicts is not None else verdicts
+        sel = [i for i, v in enumerate(src) if v is not None and v.reason == reason]
+        if len(sel) >= SHARPNESS_MIN_CASES and 0 < int(np.sum(y[sel])) < len(sel):
+            out[reason] = {"sharpness": fit_sharpness([src[i].probability for i in sel], y[sel]), "n": len(sel)}
     return out
 
 
@@ -653,7 +749,7 @@ def report(y, verdicts) -> dict:
     tp = int(np.sum(det & y))
     fp = int(np.sum(det & ~y))
     fn = int(np.sum(~det & y))
-    bins = [0.0, 0.1, 0.3, 0.5, 0.7, 0.9, 1.0001]
+    bins = list(np.arange(10) / 10.0) + [1.0001]  # ten equal bins, as the ECE below
     table = []
     for lo, hi in zip(bins[:-1], bins[1:]):
         k = (prob >= lo) & (prob < hi)
@@ -697,6 +793,8 @@ def main(argv=None) -> None:  # pragma: no cover - offline tool
     ap.add_argument("--cache", default=None, help="pickle of the computed features (reused when present)")
     ap.add_argument("--sources", default=",".join(SOURCES), help="sources computed (comma list)")
     ap.add_argument("--train-cache", default=None, help="reuse only the training part of this cache")
+    ap.add_argument("--keep-models", action="store_true",
+                    help="keep the shipped MODEL and MODEL_SPEED_FREE (no refit): recalibrate and report only")
     ap.add_argument("--merge", default=None,
                     help="a cache whose cases of the other sources are added (e.g. features computed earlier)")
     a = ap.parse_args(argv)
@@ -743,11 +841,24 @@ def main(argv=None) -> None:  # pragma: no cover - offline tool
     X = np.array([f.vector() for f in feats])  # the current feature selection (the cache keeps all)
     Xt = np.array([f.vector() for f in featst])
     del FEATURE_NAMES
-    m, m_sf = fit_models(X, y, rel, feats, l2=a.l2)
-    # the calibrated rules' rates from the training cases (decided with the caps: {}), then every verdict with them
-    rates = rule_rates(y, _verdicts(feats, rel, m, m_sf, {}))
+    if a.keep_models:
+        from ..analysis import _rattle_model as shipped
+
+        m, m_sf = shipped.MODEL, getattr(shipped, "MODEL_SPEED_FREE", None)
+    else:
+        m, m_sf = fit_models(X, y, rel, feats, l2=a.l2)
+    # the calibrated rules' rates from the training cases (decided with the caps: {}), the model's sharpness from
+    # out-of-fold verdicts, then every verdict with them
+    capped = _verdicts(feats, rel, m, m_sf, {})
+    rates = rule_rates(y, capped)
     print("rule rates (training cases):", rates)
-    out = {"train": report(y, _verdicts(feats, rel, m, m_sf, rates)), "rule_rates": rates}
+    rates = calibration_table(y, capped, out_of_fold_verdicts(X, y, rel, feats, l2=a.l2))
+    print("calibration (training cases):", rates)
+    out = {"train": report(y, _verdicts(feats, rel, m, m_sf, rates)), "rule_rates": rule_rates(y, capped),
+           "calibration": rates}
+    out["test_uncalibrated"] = report(yt, _verdicts(featst, relt, m, m_sf, out["rule_rates"]))
+    _print("held-out with the pooled rule rates and the model as fitted (before the calibration)",
+           out["test_uncalibrated"])
     _print("train (in-sample)", out["train"])
     vt = _verdicts(featst, relt, m, m_sf, rates)
     out["test"] = report(yt, vt)
@@ -784,7 +895,8 @@ def main(argv=None) -> None:  # pragma: no cover - offline tool
         out["loro"][grp] = rep
         _print(f"  leave-one-recording-out {grp}", rep)
     if not a.no_write:
-        write_model_module(m, Path(__file__).resolve().parents[1] / "analysis" / "_rattle_model.py", m_sf, rates)
+        write_model_module(m, Path(__file__).resolve().parents[1] / "analysis" / "_rattle_model.py", m_sf,
+                           out["rule_rates"], calibration=rates)
         print("wrote analysis/_rattle_model.py")
     if a.report:
         Path(a.report).write_text(json.dumps(out, indent=1), encoding="utf-8")

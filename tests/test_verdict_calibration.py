@@ -144,3 +144,29 @@ def test_classify_states_the_calibrated_rule_rate_and_keeps_its_decision():
     # the same record with the pooled constant rate of older model files
     old = R.classify(replace(feat), rule_rates={"sparse": 0.205})
     assert old.probability == pytest.approx(0.205) and old.detected == out.detected
+
+
+def test_no_impacts_says_its_probability_is_not_evidence():
+    # fewer than 3 impacts: the verdict's number is the training's rate of such records that were rattle; the note
+    # says so ("unknown"), on the speed and on the speed-free path, and states the number the verdict states
+    from dataclasses import replace
+
+    from rattlediag.analysis.rattle import RattleFeatures, SpeedFreeEvidence
+
+    feat = RattleFeatures(
+        min_subband_excess_dB=0.0, firing_occupancy=0.0, log_min_subband_kurtosis=1.1, min_subband_fraction_dB=-5.0,
+        log_band_kurtosis=1.1, band_to_low_dB=0.0, upper_band_fraction_dB=-5.0, envelope_modulation=0.01,
+        impacts_per_firing=0.0, phase_locking=0.0, peak_prominence_dB=0.0, impacts_per_s=0.0, impacts_per_cycle=0.0,
+        n_impacts=1, phase_locking_p=1.0, phase_locking_2=0.0, phase_hist_deg=(0.0,), phase_hist=(1,), sides="none")
+    rates = {"no_impacts": 0.134}
+    v = R.classify(feat, rule_rates=rates)
+    assert v.reason == "no_impacts" and not v.detected and v.probability == pytest.approx(0.134)
+    (note,) = [n for n in v.notes if "unknown" in n]
+    assert "1 impacts found" in note and "0.13" in note
+    ev = SpeedFreeEvidence(rate_Hz=0.0, periodicity=0.0, p_value=1.0, periodic=False, firing_rpm=0.0,
+                           plausible_engine=False)
+    vs = R.classify_speed_free(replace(feat, n_impacts=0), ev, rule_rates=rates)
+    assert vs.reason == "no_impacts" and any("unknown" in n and "0 impacts found" in n for n in vs.notes)
+    # with impacts enough to judge, no such note
+    assert not any("unknown: " in n for n in R.classify(replace(feat, n_impacts=50, impacts_per_s=0.5),
+                                                          rule_rates=rates).notes)

@@ -1906,10 +1906,20 @@ def no_rattle_verdict(*, speed_reliable: bool = True, reason: str = "silence") -
                          locked=None, reason=reason)
 
 
+NO_EVIDENCE_NOTE = ("rattle fainter than the detector hears is unknown: {n} impacts found (fewer than 3), so nothing "
+                    "in this record tells such a rattle from none; the probability {p:.2g} is the share of such "
+                    "records that were rattle in training (docs/physics.md#verdict-calibration), not a measurement")
+"""The note of every "no_impacts" verdict: with no impacts the stated probability rests on the training population
+(how faint its rattle was), not on the record."""
+
+
 def _verdict(feat: RattleFeatures, prob: float, reason: str, det: bool, conf_cap: float, locked, p_model: float,
              notes: list) -> RattleVerdict:
     """The verdict of :func:`classify` and :func:`classify_speed_free` from their decision: severity and regime
-    only when detected, the confidence that of the stated outcome (capped at ``conf_cap`` with 3 impacts or more)."""
+    only when detected, the confidence that of the stated outcome (capped at ``conf_cap`` with 3 impacts or more);
+    a "no_impacts" verdict says that its probability is a base rate, not evidence (:data:`NO_EVIDENCE_NOTE`)."""
+    if reason == "no_impacts":
+        notes = list(notes) + [NO_EVIDENCE_NOTE.format(n=feat.n_impacts, p=prob)]
     sev = severity_from_prominence(feat.peak_prominence_dB, feat.band_to_low_dB) if det else 0
     regime = (feat.sides if feat.sides in ("single_sided", "double_sided") else "irregular") if det else "no_impact"
     conf = float(prob if det else 1 - prob)

@@ -28,8 +28,8 @@ MODEL_P_EDGES = (0.0, 0.2, 0.4, 0.6, 0.8, 1.0)
 """Bins of the model's own probability within which a rule's rate of rattle is measured [-]."""
 RULE_PSEUDO_CASES = 10.0
 """Pseudo-cases at the rule's pooled rate added to each bin (a bin's own rate counts fully only with many more
-cases; chosen on training held-out and tuning seeds of the judge's generator among 2, 5, 10, 20: 2-10 scored within
-0.002 in Brier, 10 had the lower held-out ECE)."""
+cases).  Looked at on the training held-out and on tuning seeds of the judge's generator among 2, 5, 10, 20: Brier
+within 0.002 of each other on both; held-out ECE 0.045, 0.043, 0.038, 0.036; 10 is the middle kept."""
 RULE_PROB_CEILING = 0.45
 """Largest probability a rule's verdict states [-]: a rule says "not detected", so its number stays under 1/2 (at
 0.45 the stated "no" is still at least 0.55 sure).  Where a rule's cases are rattle more often than that, the rule and

@@ -160,6 +160,17 @@ ENV_COST = 0.15
 ENV_THIRDS = 0.5
 ENV_GAIN = 0.6
 ENV_MIN_IN_RANGE = 0.5  # envelope: normalised by the firing harmonics in band (at least 3 of 6)
+ENV_DOM_GAIN = 2.0
+ENV_DOM_MARGIN_DB = 0.0
+ENV_DOM_CAP_DB = 10.0
+ENV_DOM_HARMONICS = 4
+ENV_DOM_LINE_DB = 10.0
+ENV_DOM_CYCLE = True
+ENV_DOM_FRACTIONS = tuple(sorted({j / m for m in range(2, 9) for j in range(1, m)}))
+"""Envelope firing dominance (:func:`_envelope_dominance`): the first ``ENV_DOM_HARMONICS`` firing harmonics
+of the envelope are compared with the strongest envelope line at the fractions ``j/m`` (m = 2..8) of the way to
+the next one; a hypothesis whose firing lines are weaker than the lines between them loses
+``ENV_DOM_GAIN * clip(dB - margin, -cap, 0) / 10`` envelope units."""
 SPEC_MIN_IN_RANGE = None
 DECHIRP_MIN_RATE = 0.02  # 2 %/s
 HOP_S = 0.2  # frame hop [s] up to LONG_SIGNAL_S
@@ -461,6 +472,63 @@ def _frame_presence_scores(x, fs, starts_s, win_s, cand_hz, orders, weights, bet
     return out
 
 
+def _envelope_dominance(env, fs_e, starts_s, win_s, fire_hz, *, g=None, chunk=64, cylinders=None):
+    """(n_frames, n_cand) firing dominance of the envelope [dB] for firing rates ``fire_hz``.
+
+    Combustion events at the firing rate F make envelope lines at F, 2F, ...; cylinder-to-cylinder
+    differences add weaker lines at multiples of the cycle rate F/N between them (a dead cylinder of
+    four: -9.5 dB; of three: -6 dB; two of four: -3 dB).  A hypothesis at m times the true rate
+    (m = 2..8) has the true event lines at the fractions j/m of the way between its own, as strong as
+    its own.  Per candidate: the mean prominence [dB] of the first ``ENV_DOM_HARMONICS`` firing lines in
+    band minus the mean, over the same steps, of the strongest spectral *peak* at the fractions
+    :data:`ENV_DOM_FRACTIONS` of the step (peaks only: the skirt of a firing line is not a line), each
+    fraction read only where it lies 2.5 / window Hz or more from the firing lines.  0 where no
+    harmonic is in band.
+    """
+    n_win = max(16, int(round(win_s * fs_e)))
+    n_fft = 1 << int(math.ceil(math.log2(2 * n_win)))
+    df = fs_e / n_fft
+    f_hi = 0.45 * fs_e
+    nb = min(n_fft // 2 + 1, int(f_hi / df) + 3)
+    F = np.asarray(fire_hz, dtype=float)
+    L = ENV_DOM_HARMONICS
+    u = np.asarray(ENV_DOM_FRACTIONS)
+    if cylinders is not None and cylinders > 1:
+        u = u[np.abs(u * cylinders - np.round(u * cylinders)) > 1e-9]  # not on the cycle grid
+    l = np.arange(1, L + 1)
+    pf = F[None, :] * l[:, None]  # (L, n_cand)
+    ok_f = pf <= f_hi
+    pb = F[None, None, :] * (l[:, None, None] - 1 + u[None, :, None])  # (L, n_u, n_cand)
+    res = (np.minimum(u, 1 - u)[:, None] * F[None, :]) >= 2.5 / win_s  # (n_u, n_cand)
+    ok_b = (pb <= f_hi) & res[None, :, :] & (pb >= 2.0)
+    ib_f = np.clip(np.round(pf / df).astype(np.int64), 0, nb - 1)
+    ib_b = np.clip(np.round(pb / df).astype(np.int64), 0, nb - 1)
+    nf = ok_f.sum(axis=0)
+    win = np.hanning(n_win + 2)[1:-1].astype(np.float32)
+    centres = np.asarray(starts_s) + 0.5 * n_win / fs_e
+    out = np.zeros((centres.size, F.size), dtype=np.float32)
+    lobe = int(math.ceil(2.0 * n_fft / n_win)) + 1
+    from scipy.ndimage import maximum_filter1d
+
+    for i in range(0, centres.size, chunk):
+        seg = _segments(env, fs_e, centres[i : i + chunk], n_win, None if g is None else g[i : i + chunk])
+        seg = (seg - seg.mean(axis=1, keepdims=True)) * win
+        sp = np.fft.rfft(seg, n=n_fft, axis=1)[:, :nb]
+        p = (sp.real**2 + sp.imag**2).astype(np.float64)
+        pdb = 10.0 * np.log10(p + 1e-30 + 1e-13 * p.max(axis=1, keepdims=True))
+        z = np.clip(pdb - floor_db(pdb, df) - 3.8, 0.0, 80.0)
+        pk = maximum_filter1d(pdb, 2 * lobe + 1, axis=1, mode="nearest") <= pdb
+        zp = maximum_filter1d(np.where(pk, np.maximum(z - ENV_DOM_LINE_DB, 0.0), 0.0), 3, axis=1).astype(np.float32)
+        zf = np.where(ok_f[None], zp[:, ib_f], 0.0)  # (fr, L, n_cand)
+        zb = np.where(ok_b[None], zp[:, ib_b], 0.0).max(axis=2)  # (fr, L, n_cand)
+        zb = np.where(ok_f[None], zb, 0.0)
+        # only where the hypothesis' own firing line stands out: a step whose firing line is absent says
+        # nothing here (the envelope score charges for it), and a sub-harmonic is not favoured by default
+        d = np.where(zf > 0.0, zf - zb, 0.0).sum(axis=1) / np.maximum(nf, 1)[None, :]
+        out[i : i + chunk] = np.where(nf[None, :] > 0, d, 0.0)
+    return out
+
+
 def frame_scores(x, fs, *, cylinders=4, strokes=4, cand_rpm, window_s=1.0, hop_s=0.2, max_order=12.0,
                  max_frames=6000, keep: dict | None = None, g=None, prepared: dict | None = None):
     """Spectral and envelope scores per frame and candidate (see module docstring).
@@ -508,6 +576,10 @@ def frame_scores(x, fs, *, cylinders=4, strokes=4, cand_rpm, window_s=1.0, hop_s
     env_sc = _frame_presence_scores(env, fs_e, starts, win, cand_hz, fo * l, np.ones(l.size), fo * (l - 0.5),
                                     ENV_BETWEEN, f_lo=3.0, f_hi=0.45 * fs_e, cost=ENV_COST, thirds=ENV_THIRDS,
                                     g=g, min_in_range=ENV_MIN_IN_RANGE)
+    if ENV_DOM_GAIN:
+        dom = _envelope_dominance(env, fs_e, starts, win, cand_hz * fo, g=g,
+                                  cylinders=None if ENV_DOM_CYCLE else cylinders)
+        env_sc += np.float32(ENV_DOM_GAIN / 10.0) * np.clip(dom - ENV_DOM_MARGIN_DB, -ENV_DOM_CAP_DB, 0.0)
     if keep is not None:
         keep.update(P, orders=orders, wl=wl)
     return P["times"], spec, env_sc

@@ -26,7 +26,7 @@ def comb_case(seed: int, *, rpm: float = 800.0, cylinders: int = 4, strokes: int
               duration_s: float = 8.0, band_Hz: tuple[float, float] = (300.0, 900.0), comb_db: float = 6.0,
               timing_sd_deg: float = 0.7, amp_sd: float = 0.03, per_cylinder: bool = True,
               half_orders: float = 0.3, noise_db: float = -20.0, coherent: bool = True,
-              speed_wander_sd: float = 1e-3):
+              speed_wander_sd: float = 1e-3, cylinder_factors=None):
     """An engine whose combustion is one repeated band-limited burst per cylinder.
 
     Parameters
@@ -60,6 +60,8 @@ def comb_case(seed: int, *, rpm: float = 800.0, cylinders: int = 4, strokes: int
         False: a fresh noise burst every firing (the generators' combustion as it was), for comparison.
     speed_wander_sd : float
         Relative speed wander [-].
+    cylinder_factors : sequence of float, optional
+        Strength of each cylinder's burst (e.g. 0 for a dead cylinder); default 1 + 5 % scatter.
 
     Returns
     -------
@@ -106,7 +108,8 @@ def comb_case(seed: int, *, rpm: float = 800.0, cylinders: int = 4, strokes: int
         return np.fft.rfft(w, n_pad)
 
     W = [waveform() for _ in range(cylinders if per_cylinder else 1)]
-    amp = (1.0 + amp_sd * rng.standard_normal(fire.size)) * (1.0 + 0.05 * rng.standard_normal(cylinders))[cyl]
+    fac = (1.0 + 0.05 * rng.standard_normal(cylinders)) if cylinder_factors is None else np.asarray(cylinder_factors, float)
+    amp = (1.0 + amp_sd * rng.standard_normal(fire.size)) * fac[cyl]
     c = np.zeros(n + n_pad)
     for i, tf in enumerate(fire):
         k0 = int(math.floor(tf * fs))

@@ -45,7 +45,14 @@ speed ``h`` of a log-spaced grid (0.3 % steps) inside the search range:
    them, normalised by the harmonics inside the envelope band (at least 3 of 6: a fast
    hypothesis whose upper harmonics lie above ~450 Hz is not scored lower for it).  A
    hypothesis at ``rpm/2`` predicts firing lines at half the true event rate that are absent,
-   one at ``2 rpm`` or ``3 rpm`` leaves true event lines between its own.  Fused as
+   one at ``2 rpm`` or ``3 rpm`` leaves true event lines between its own.  Those are also compared
+   in dB (:func:`_envelope_dominance`): each of the first 4 firing lines of the envelope that stands
+   10 dB out against the strongest envelope peak at the fractions j/m (m = 2..8) of the step below
+   it, ``ENV_DOM_GAIN`` (0.2 per dB, capped at 10 dB) when it is weaker.  A combustion burst that
+   repeats every firing (a diesel's clatter) fills the spectrum's 300-900 Hz band with a dense comb
+   of firing harmonics that is also the order comb of an engine at 2, 3, 4, ... times the speed
+   (every order of ``4 rpm`` on a four-cylinder is a true firing harmonic); the event rate tells them apart
+   (docs/physics.md#comb).  Fused as
    ``spectral + ENV_GAIN * envelope`` (0.6; at 1.0 the cycle-rate lines of imbalanced
    engines pull fast ones to ``rpm/3`` and ``rpm/4``).
 
@@ -161,16 +168,15 @@ ENV_THIRDS = 0.5
 ENV_GAIN = 0.6
 ENV_MIN_IN_RANGE = 0.5  # envelope: normalised by the firing harmonics in band (at least 3 of 6)
 ENV_DOM_GAIN = 2.0
-ENV_DOM_MARGIN_DB = 0.0
 ENV_DOM_CAP_DB = 10.0
+ENV_DOM_MARGIN_DB = 3.0
 ENV_DOM_HARMONICS = 4
 ENV_DOM_LINE_DB = 10.0
-ENV_DOM_CYCLE = True
 ENV_DOM_FRACTIONS = tuple(sorted({j / m for m in range(2, 9) for j in range(1, m)}))
-"""Envelope firing dominance (:func:`_envelope_dominance`): the first ``ENV_DOM_HARMONICS`` firing harmonics
-of the envelope are compared with the strongest envelope line at the fractions ``j/m`` (m = 2..8) of the way to
-the next one; a hypothesis whose firing lines are weaker than the lines between them loses
-``ENV_DOM_GAIN * clip(dB - margin, -cap, 0) / 10`` envelope units."""
+"""Envelope firing dominance (:func:`_envelope_dominance`): each of the first ``ENV_DOM_HARMONICS`` firing lines
+of the envelope that stands ``ENV_DOM_LINE_DB`` out is compared with the strongest envelope peak at the fractions
+``j/m`` (m = 2..8) of the step below it; a hypothesis whose firing lines are weaker than the lines between them
+loses ``ENV_DOM_GAIN * clip(dB, -ENV_DOM_CAP_DB, 0) / 10`` envelope units (docs/physics.md#comb)."""
 SPEC_MIN_IN_RANGE = None
 DECHIRP_MIN_RATE = 0.02  # 2 %/s
 HOP_S = 0.2  # frame hop [s] up to LONG_SIGNAL_S
@@ -472,18 +478,22 @@ def _frame_presence_scores(x, fs, starts_s, win_s, cand_hz, orders, weights, bet
     return out
 
 
-def _envelope_dominance(env, fs_e, starts_s, win_s, fire_hz, *, g=None, chunk=64, cylinders=None):
+def _envelope_dominance(env, fs_e, starts_s, win_s, fire_hz, *, g=None, chunk=64):
     """(n_frames, n_cand) firing dominance of the envelope [dB] for firing rates ``fire_hz``.
 
     Combustion events at the firing rate F make envelope lines at F, 2F, ...; cylinder-to-cylinder
     differences add weaker lines at multiples of the cycle rate F/N between them (a dead cylinder of
     four: -9.5 dB; of three: -6 dB; two of four: -3 dB).  A hypothesis at m times the true rate
     (m = 2..8) has the true event lines at the fractions j/m of the way between its own, as strong as
-    its own.  Per candidate: the mean prominence [dB] of the first ``ENV_DOM_HARMONICS`` firing lines in
-    band minus the mean, over the same steps, of the strongest spectral *peak* at the fractions
-    :data:`ENV_DOM_FRACTIONS` of the step (peaks only: the skirt of a firing line is not a line), each
-    fraction read only where it lies 2.5 / window Hz or more from the firing lines.  0 where no
-    harmonic is in band.
+    its own (where the bursts repeat, tens of dB over the floor).  Per candidate and step l (the first
+    ``ENV_DOM_HARMONICS`` firing harmonics in band): the prominence [dB] of the firing line at l F minus
+    that of the strongest spectral *peak* at the fractions :data:`ENV_DOM_FRACTIONS` of the way from
+    (l - 1) F (peaks only: the skirt of a firing line is not a line; a fraction is read only where it
+    lies 2.5 / window Hz or more from the firing lines), both counted above ``ENV_DOM_LINE_DB`` (the
+    largest of some 60 noise bins rarely reaches 10 dB).  Only the steps whose firing line stands out
+    count (a missing firing line is charged by the envelope score, and a sub-harmonic, whose own lines
+    are mostly missing, is not favoured by default); their sum is divided by the number of harmonics in
+    band.  0 where no harmonic is in band.
     """
     n_win = max(16, int(round(win_s * fs_e)))
     n_fft = 1 << int(math.ceil(math.log2(2 * n_win)))
@@ -493,8 +503,6 @@ def _envelope_dominance(env, fs_e, starts_s, win_s, fire_hz, *, g=None, chunk=64
     F = np.asarray(fire_hz, dtype=float)
     L = ENV_DOM_HARMONICS
     u = np.asarray(ENV_DOM_FRACTIONS)
-    if cylinders is not None and cylinders > 1:
-        u = u[np.abs(u * cylinders - np.round(u * cylinders)) > 1e-9]  # not on the cycle grid
     l = np.arange(1, L + 1)
     pf = F[None, :] * l[:, None]  # (L, n_cand)
     ok_f = pf <= f_hi
@@ -524,7 +532,8 @@ def _envelope_dominance(env, fs_e, starts_s, win_s, fire_hz, *, g=None, chunk=64
         zb = np.where(ok_f[None], zb, 0.0)
         # only where the hypothesis' own firing line stands out: a step whose firing line is absent says
         # nothing here (the envelope score charges for it), and a sub-harmonic is not favoured by default
-        d = np.where(zf > 0.0, zf - zb, 0.0).sum(axis=1) / np.maximum(nf, 1)[None, :]
+        d = np.where(zf > 0.0, zf - zb - np.where(zb > 0.0, np.float32(ENV_DOM_MARGIN_DB), np.float32(0.0)), 0.0)
+        d = d.sum(axis=1) / np.maximum(nf, 1)[None, :]
         out[i : i + chunk] = np.where(nf[None, :] > 0, d, 0.0)
     return out
 
@@ -577,9 +586,13 @@ def frame_scores(x, fs, *, cylinders=4, strokes=4, cand_rpm, window_s=1.0, hop_s
                                     ENV_BETWEEN, f_lo=3.0, f_hi=0.45 * fs_e, cost=ENV_COST, thirds=ENV_THIRDS,
                                     g=g, min_in_range=ENV_MIN_IN_RANGE)
     if ENV_DOM_GAIN:
-        dom = _envelope_dominance(env, fs_e, starts, win, cand_hz * fo, g=g,
-                                  cylinders=None if ENV_DOM_CYCLE else cylinders)
-        env_sc += np.float32(ENV_DOM_GAIN / 10.0) * np.clip(dom - ENV_DOM_MARGIN_DB, -ENV_DOM_CAP_DB, 0.0)
+        # a hypothesis at m times the firing rate has the true events' lines between its own (m = 2..8)
+        dom = _envelope_dominance(env, fs_e, starts, win, cand_hz * fo, g=g)
+        if g is not None:
+            # a fast ramp smears the envelope lines over the fractions of the step (20-40 %/s: 20-40 Hz of a
+            # 100 Hz firing line in 1 s), de-chirped or not: the comparison is left to the steady frames
+            dom[np.abs(np.asarray(g, dtype=float)) > FAST_RATE] = 0.0
+        env_sc += np.float32(ENV_DOM_GAIN / 10.0) * np.clip(dom, -ENV_DOM_CAP_DB, 0.0)
     if keep is not None:
         keep.update(P, orders=orders, wl=wl)
     return P["times"], spec, env_sc

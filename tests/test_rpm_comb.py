@@ -85,3 +85,21 @@ def test_fresh_noise_per_firing_is_unchanged(comb):
         x, fs_, t, r = _case(comb, 1, rpm, cyl, strokes, fs, band, coherent=False)
         tr = comb.estimate(x, fs_, cyl, strokes)
         assert float(np.median(tr.rpm) / np.median(r)) == pytest.approx(1.0, abs=0.05)
+
+
+def test_dominance_kernel_is_its_numpy_form(rng):
+    # the numba loop against the same arithmetic written with numpy temporaries
+    from rattlediag.analysis._kernels import envelope_dominance_rows
+
+    n_fr, nb, L, n_c, n_u = 7, 50, 4, 30, 21
+    zp = np.where(rng.random((n_fr, nb + 1)) < 0.3, rng.uniform(0, 20, (n_fr, nb + 1)), 0.0).astype(np.float32)
+    zp[:, nb] = 0.0
+    ib_f = rng.integers(0, nb + 1, (L, n_c))
+    ib_b = rng.integers(0, nb + 1, (L, n_c, n_u))
+    inv_nf = (1.0 / rng.integers(1, 5, n_c)).astype(np.float32)
+    out = np.zeros((n_fr, n_c), dtype=np.float32)
+    envelope_dominance_rows(zp, ib_f, ib_b, np.float32(3.0), inv_nf, out)
+    zf = zp[:, ib_f]
+    zb = zp[:, ib_b].max(axis=3)
+    ref = np.where(zf > 0, zf - zb - np.where(zb > 0, 3.0, 0.0), 0.0).sum(axis=1) * inv_nf
+    np.testing.assert_allclose(out, ref, rtol=1e-6, atol=1e-5)

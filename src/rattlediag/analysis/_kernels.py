@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["viterbi_path", "viterbi_path_dt"]
+__all__ = ["viterbi_path", "viterbi_path_dt", "envelope_dominance_rows"]
 
 
 @njit(cache=True)
@@ -104,3 +104,27 @@ def viterbi_path_dt(score, max_step, penalty):
                 back[t, j] = arg
         acc[:] = new
     return _backtrack(acc, back)
+
+
+@njit(cache=True)
+def envelope_dominance_rows(zp, ib_f, ib_b, margin, inv_nf, out):
+    """Per frame and candidate: sum over the firing steps whose line stands out (``zp[r, ib_f[l, c]] > 0``) of
+    ``zf - zb - (margin if zb > 0)``, ``zb`` the largest ``zp[r, ib_b[l, c, u]]`` over the fractions u, times
+    ``inv_nf[c]`` (speed._envelope_dominance; the same arithmetic as its numpy form, without the
+    (frames, L, n_cand, n_u) temporaries)."""
+    n_fr = zp.shape[0]
+    L, n_c, n_u = ib_b.shape
+    for r in range(n_fr):
+        row = zp[r]
+        for c in range(n_c):
+            acc = np.float32(0.0)
+            for l in range(L):
+                zf = row[ib_f[l, c]]
+                if zf > 0.0:
+                    zb = np.float32(0.0)
+                    for k in range(n_u):
+                        v = row[ib_b[l, c, k]]
+                        if v > zb:
+                            zb = v
+                    acc += zf - zb - (margin if zb > 0.0 else np.float32(0.0))
+            out[r, c] = acc * inv_nf[c]

@@ -509,14 +509,20 @@ def _envelope_dominance(env, fs_e, starts_s, win_s, fire_hz, *, g=None, chunk=64
     pb = F[None, None, :] * (l[:, None, None] - 1 + u[None, :, None])  # (L, n_u, n_cand)
     res = (np.minimum(u, 1 - u)[:, None] * F[None, :]) >= 2.5 / win_s  # (n_u, n_cand)
     ok_b = (pb <= f_hi) & res[None, :, :] & (pb >= 2.0)
-    ib_f = np.clip(np.round(pf / df).astype(np.int64), 0, nb - 1)
-    ib_b = np.clip(np.round(pb / df).astype(np.int64), 0, nb - 1)
+    # positions out of band or not resolved read a zero bin appended at index nb (no masking per frame)
+    # positions out of band or not resolved read a zero bin appended at index nb (no masking per frame)
+    ib_f = np.where(ok_f, np.clip(np.round(pf / df).astype(np.int64), 0, nb - 1), nb)
+    ib_b = np.where(ok_b & ok_f[:, None, :], np.clip(np.round(pb / df).astype(np.int64), 0, nb - 1), nb)
+    ib_b = np.ascontiguousarray(ib_b.transpose(0, 2, 1))  # (L, n_cand, n_u)
     nf = ok_f.sum(axis=0)
+    inv_nf = (1.0 / np.maximum(nf, 1)).astype(np.float32)
     win = np.hanning(n_win + 2)[1:-1].astype(np.float32)
     centres = np.asarray(starts_s) + 0.5 * n_win / fs_e
     out = np.zeros((centres.size, F.size), dtype=np.float32)
     lobe = int(math.ceil(2.0 * n_fft / n_win)) + 1
     from scipy.ndimage import maximum_filter1d
+
+    from ._kernels import envelope_dominance_rows
 
     for i in range(0, centres.size, chunk):
         seg = _segments(env, fs_e, centres[i : i + chunk], n_win, None if g is None else g[i : i + chunk])
@@ -526,15 +532,12 @@ def _envelope_dominance(env, fs_e, starts_s, win_s, fire_hz, *, g=None, chunk=64
         pdb = 10.0 * np.log10(p + 1e-30 + 1e-13 * p.max(axis=1, keepdims=True))
         z = np.clip(pdb - floor_db(pdb, df) - 3.8, 0.0, 80.0)
         pk = maximum_filter1d(pdb, 2 * lobe + 1, axis=1, mode="nearest") <= pdb
-        zp = maximum_filter1d(np.where(pk, np.maximum(z - ENV_DOM_LINE_DB, 0.0), 0.0), 3, axis=1).astype(np.float32)
-        zf = np.where(ok_f[None], zp[:, ib_f], 0.0)  # (fr, L, n_cand)
-        zb = np.where(ok_b[None], zp[:, ib_b], 0.0).max(axis=2)  # (fr, L, n_cand)
-        zb = np.where(ok_f[None], zb, 0.0)
-        # only where the hypothesis' own firing line stands out: a step whose firing line is absent says
-        # nothing here (the envelope score charges for it), and a sub-harmonic is not favoured by default
-        d = np.where(zf > 0.0, zf - zb - np.where(zb > 0.0, np.float32(ENV_DOM_MARGIN_DB), np.float32(0.0)), 0.0)
-        d = d.sum(axis=1) / np.maximum(nf, 1)[None, :]
-        out[i : i + chunk] = np.where(nf[None, :] > 0, d, 0.0)
+        zp = np.zeros((z.shape[0], nb + 1), dtype=np.float32)
+        zp[:, :nb] = maximum_filter1d(np.where(pk, np.maximum(z - ENV_DOM_LINE_DB, 0.0), 0.0), 3, axis=1)
+        # per step: only where the hypothesis' own firing line stands out (a step whose firing line is absent
+        # says nothing here: the envelope score charges for it, and a sub-harmonic is not favoured by
+        # default); the firing line is asked to stand ENV_DOM_MARGIN_DB over a line between that stands out
+        envelope_dominance_rows(zp, ib_f, ib_b, np.float32(ENV_DOM_MARGIN_DB), inv_nf, out[i : i + chunk])
     return out
 
 

@@ -1,11 +1,12 @@
-"""The verdict's periodicity rules on real backgrounds with known impulses added: before and after their two tests.
+"""The verdict's rules on real backgrounds with known impulses added: before and after a change of the rules.
 
 Cases of ``benchmarks/eval_verdict_real.py`` (:func:`make_case`: rattle, ticks, sparse impulses or nothing added to
 excerpts of the real recordings in ``../shared/data/real/``, written as the judge writes them, 16-bit); tuning seeds
 only (never the judge's 910000+).  Each case is analysed once (``analyze_array``); its features are then classified
-twice in the same run: with the rules as shipped, and as before session 8 (the non-engine periodicity without its
-p-value, ``impact_rate_p``; the fast-engine train rule reading "one impulse per period" from
-``multi_impact_fraction`` alone, without ``two_per_period_p``).  Per family: detected, and the reasons.  The real files
+twice in the same run: with the rules as shipped, and as before session 9 (the tick rule through one narrow line
+only, without its branch for a scatter shown below a free flight's at a repeating level, ``timing_scatter_p``; no
+rule for a tick once per engine cycle, ``once_per_cycle_tick``; session 8's comparison, the periodicity rules before
+``impact_rate_p`` and ``two_per_period_p``, with ``--before session8``).  Per family: detected, and the reasons.  The real files
 of ``data/real/expected.json`` (and the CWRU ones with ``--rpm 1797``) are classified both ways too.  The verdicts
 of the rules use the shipped rule rates (detection does not depend on them: a rule never detects).
 Figures are in docs/physics.md#rattle-features.
@@ -26,7 +27,11 @@ from pathlib import Path
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
-FAMILIES = ("single", "double", "chatter", "raw", "tick_firing", "tick_cycle", "sparse")
+FAMILIES = ("single", "double", "chatter", "raw", "tick_firing", "tick_cycle", "sparse", "tick_firing_stage",
+            "tick_cycle_stage")
+"""The judge's families, and its ticks heard through a multi-mode housing behind a shaft/bearing stage ("_stage": the
+rattle's housing model, ``housing_ir`` with a 300-700 Hz stage, in place of the one narrow line; the session-8 review's
+cases)."""
 
 
 def _case(job):
@@ -36,7 +41,17 @@ def _case(job):
 
     from rattlediag.analysis.pipeline import analyze_array
 
-    c = ev.make_case(fam, seed, ev._backgrounds_cached())
+    if fam.endswith("_stage"):
+        def stage_ir(rng, fs, length_s=0.1):
+            return ev.housing_ir(rng, fs, stage=(rng.uniform(300, 700), rng.uniform(0.05, 0.2)))
+
+        saved, ev.tick_ir = ev.tick_ir, stage_ir
+        try:
+            c = ev.make_case(fam[: -len("_stage")], seed, ev._backgrounds_cached())
+        finally:
+            ev.tick_ir = saved
+    else:
+        c = ev.make_case(fam, seed, ev._backgrounds_cached())
     x = np.round(np.clip(c["x"], -1.0, 1.0 - 1.0 / 32768) * 32768) / 32768  # the judge's 16-bit WAV
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -85,16 +100,34 @@ def _classify(c):
     return c["verdict"]
 
 
-def _before(c):
-    """The verdict with the rules as before session 8 (both tests passed whatever the evidence)."""
+BEFORE = "session9"
+
+
+def _one_line_tick(f):
+    """The tick rule before session 9: one narrow line, the scatter at most 1 %, one impact per period."""
     from rattlediag.analysis import rattle as R
 
-    saved = R.impact_rate_p, R.two_per_period_p
-    R.impact_rate_p, R.two_per_period_p = (lambda f, *a, **k: 0.0), (lambda f: 0.0)
+    return (f.timing_triples >= R.TICK_MIN_TRIPLES and f.timing_scatter <= R.TICK_MAX_SCATTER
+            and f.resonances <= R.TICK_MAX_RESONANCES and f.multi_impact_fraction <= R.TICK_MAX_MULTI)
+
+
+def _before(c):
+    """The verdict with the rules as before session 9 (``BEFORE`` "session9": the one-line tick rule only, no
+    once-per-cycle tick) or before session 8 ("session8": the periodicity tests passed whatever the evidence)."""
+    from rattlediag.analysis import rattle as R
+
+    if BEFORE == "session8":
+        names, subs = ("impact_rate_p", "two_per_period_p"), ((lambda f, *a, **k: 0.0), (lambda f: 0.0))
+    else:
+        names, subs = ("repeating_tick", "once_per_cycle_tick"), (_one_line_tick, (lambda f: False))
+    saved = [getattr(R, k) for k in names]
+    for k, v in zip(names, subs):
+        setattr(R, k, v)
     try:
         return _classify(c)
     finally:
-        R.impact_rate_p, R.two_per_period_p = saved
+        for k, v in zip(names, saved):
+            setattr(R, k, v)
 
 
 def _table(rows):
@@ -117,7 +150,11 @@ def main(argv=None) -> int:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--families", default=",".join(FAMILIES))
     ap.add_argument("--no-real", action="store_true", help="skip the real files")
+    ap.add_argument("--before", choices=("session9", "session8"), default="session9",
+                    help="the rules compared against (see the module docstring)")
     a = ap.parse_args(argv)
+    global BEFORE
+    BEFORE = a.before
     if not (500000 <= a.seed and a.seed + a.n <= 900000):
         print("error: tuning seeds are 500000..899999 (the judge's are 910000+)", file=sys.stderr)
         return 2

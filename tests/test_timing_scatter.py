@@ -237,10 +237,17 @@ def test_the_tick_rule_decides_only_what_the_earlier_rules_leave():
     unlocked = R.classify(_tick_features(phase_locking_p=0.5, phase_locking_max=0.05), speed_reliable=True)
     assert unlocked.reason == "not_locked" and not any("commanded crank angle" in n for n in unlocked.notes)
     assert R.classify(_tick_features(), speed_reliable=False).reason != "tick"
+    # the one-line branch's limits, on a level that scatters (so that the branch without the one-line cue, which asks
+    # a repeating level, does not apply)
     for edge in ({"timing_triples": R.TICK_MIN_TRIPLES - 1}, {"multi_impact_fraction": R.TICK_MAX_MULTI + 0.01},
                  {"resonances": float(R.TICK_MAX_RESONANCES + 1)}, {"timing_scatter": R.TICK_MAX_SCATTER * 1.2}):
-        assert not R.repeating_tick(_tick_features(**edge)), edge
+        assert not R.repeating_tick(_tick_features(log_amplitude_sd=0.3, **edge)), edge
     assert R.repeating_tick(_tick_features(timing_triples=R.TICK_MIN_TRIPLES))
+    # at a repeating level: three resonances and 6 % double periods at 95 % occupancy (background impacts sharing
+    # them; two_per_period_p rules out two per period) are a tick; 19 triples or a scatter not below 1 % are not
+    assert R.repeating_tick(_tick_features(resonances=3.0, multi_impact_fraction=R.TICK_MAX_MULTI + 0.01))
+    for edge in ({"timing_triples": R.TICK_MIN_TRIPLES - 1}, {"timing_scatter": R.TICK_MAX_SCATTER * 1.2}):
+        assert not R.repeating_tick(_tick_features(resonances=3.0, **edge)), edge
 
 
 def test_without_a_reliable_speed_a_periodic_tick_train_is_a_tick():

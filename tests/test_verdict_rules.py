@@ -138,3 +138,158 @@ def test_bearing_defect_train_at_a_non_order_rate_is_periodic_non_engine():
         t = np.cumsum(rng.normal(1.0, 0.01, int(10.0 * f_d) - 2)) / f_d
         f = _features(t[rng.random(t.size) < found], rpm, 10.0)
         assert R.impact_rate_p(f) <= R.UNLOCKED_P and R.non_engine_periodic(f), (found, f.impact_rate_Hz)
+
+
+# --------------------------------------------------------------------------- ticks once per firing / per cycle
+
+def _train(rng, periods, per, phase, scatter, found, k_cyl=1, cylinder=0):
+    """Instants [firing periods] of an event at ``phase`` of every ``per``-th firing period (``per`` = cylinders: once
+    per engine cycle, in the firing period of ``cylinder``), scattering by ``scatter`` of the firing period, each
+    found with probability ``found``."""
+    k = np.arange(cylinder, periods - 1, per)
+    u = k + phase + rng.normal(0.0, scatter, k.size)
+    return u[rng.random(u.size) < found]
+
+
+def _timed(u, rpm, dur, cyl=CYL, level_sd=0.08, resonances=4.0, **kw):
+    """Rule features of impacts at crank angles ``u`` [firing periods] of a ``cyl``-cylinder four-stroke at ``rpm``:
+    those of :func:`_features` and, as rattle_features computes them, the timing scatter, the cycle locking (the
+    phases over the engine cycle, chunk by chunk) and the impacts per cycle."""
+    fo = cyl / (STROKES / 2.0)
+    u = np.sort(u)
+    t = u / (fo * rpm / 60.0)
+    f = _features(t * FO / fo, rpm * fo / FO, dur, periodicity=False)  # the same firing periods on _features' layout
+    s, n = R.timing_scatter(u)
+    cyc = 2 * math.pi * np.mod(u, cyl) / cyl
+    lock_c = R.chunked_locking(cyc, R.phase_chunks(t, dur))[0] if u.size else 0.0
+    cycles = rpm / 60.0 * dur / (STROKES / 2.0)
+    return dataclasses.replace(f, timing_scatter=s, timing_triples=n, cycle_locking=lock_c,
+                               impacts_per_cycle=u.size / cycles, log_amplitude_sd=level_sd,
+                               resonances=resonances, **kw)
+
+
+def test_timing_scatter_p_holds_under_a_free_flight_found_in_part():
+    # instants scattering by TICK_MAX_SCATTER (a free flight at the rattle's least), found in 5-100 % of the periods
+    # of 30-600 periods: the test claims "closer than that" at most at its level (3 sd over 800 draws); the
+    # triples share impacts, so counting them as independent claims it about twice as often
+    rng = np.random.default_rng(11)
+    claimed = n = 0
+    for _ in range(800):
+        u = _train(rng, int(rng.integers(30, 600)), 1, 0.3, R.TICK_MAX_SCATTER, rng.uniform(0.05, 1.0))
+        s, m = R.timing_scatter(u)
+        if m < 3:
+            continue
+        f = dataclasses.replace(_base(), timing_scatter=s, timing_triples=m)
+        claimed += R.timing_scatter_p(f) <= R.TICK_SCATTER_P
+        n += 1
+    a = R.TICK_SCATTER_P
+    assert n >= 600 and claimed / n <= a + 3 * math.sqrt(a * (1 - a) / n), (claimed, n)
+    # a commanded event (0.3 % of the period) found in a fifth of 400 periods is shown to repeat closer
+    for _ in range(20):
+        s, m = R.timing_scatter(_train(rng, 400, 1, 0.3, 0.003, 0.2))
+        assert R.timing_scatter_p(dataclasses.replace(_base(), timing_scatter=s, timing_triples=m)) <= R.TICK_SCATTER_P
+
+
+def test_a_tick_through_several_modes_is_a_tick_and_rattle_found_alike_is_not():
+    # an injector tick once per firing (0.3 % of the period, its level repeating) through a housing of several modes,
+    # found in 80 % of 300 periods, with impacts of the background at random instants sharing some of its periods
+    # (more than TICK_MAX_MULTI of them hold two): a tick, whatever its resonances
+    rng = np.random.default_rng(12)
+    rpm, dur = 800.0, 300 / (FO * 800.0 / 60.0)
+    sure = {"coef": [0.0] * len(R.FEATURE_NAMES), "intercept": 5.0, "mu": [0.0] * len(R.FEATURE_NAMES),
+            "sd": [1.0] * len(R.FEATURE_NAMES)}  # a model sure of rattle: only the rules can cap it
+    kw = dict(model=sure, speed_reliable=True, estimated_rpm=rpm, rule_rates={})
+    for _ in range(10):
+        tick = np.r_[_train(rng, 300, 1, 0.3, 0.003, 0.8), rng.uniform(0, 299, 40)]
+        f = _timed(tick, rpm, dur)
+        assert f.multi_impact_fraction > R.TICK_MAX_MULTI and f.resonances > R.TICK_MAX_RESONANCES  # precondition
+        assert R.repeating_tick(f)
+        v = R.classify(f, **kw)
+        assert v.reason == "tick" and not v.detected and v.probability <= R.TICK_PROB_CAP
+    for _ in range(10):
+        # the same found in part, but a free flight's scatter (2 %): rattle
+        assert not R.repeating_tick(_timed(np.r_[_train(rng, 300, 1, 0.3, 0.02, 0.35), rng.uniform(0, 299, 12)],
+                                           rpm, dur))
+        # repeating as closely, but its level scattering as a loose gear's impact speed: not called a tick
+        assert not R.repeating_tick(_timed(_train(rng, 300, 1, 0.3, 0.003, 0.35), rpm, dur, level_sd=0.3))
+        # two events per period (drive and back flank of a period-1 double-sided rattle) found in 60 %: not one
+        both = np.r_[_train(rng, 300, 1, 0.2, 0.003, 0.6), _train(rng, 300, 1, 0.7, 0.003, 0.6)]
+        assert not R.repeating_tick(_timed(both, rpm, dur))
+
+
+def test_once_per_cycle_holds_under_rattle_found_in_part():
+    # rattle in every firing period (one or two flanks, 3 % scatter), found in 0.3-60 % of its impacts, on 2-, 4- and
+    # 6-cylinder engines: the impacts fall in any firing period of the cycle with the same chance, and the cycle
+    # tick rule claims one per cycle at most at UNLOCKED_P (3 sd over 600 draws); without the test of the
+    # clustering, a few impacts cluster by chance
+    rng = np.random.default_rng(13)
+    claimed = chance = n = 0
+    for _ in range(600):
+        cyl = int(rng.choice([2, 4, 6]))
+        rpm = rng.uniform(600, 1200)
+        periods = int(rng.integers(100, 600))
+        dur = periods / (cyl / 2.0 * rpm / 60.0)
+        found = math.exp(rng.uniform(math.log(0.003), math.log(0.6)))
+        u = np.concatenate([_train(rng, periods, 1, ph, 0.03, found) for ph in (0.2, 0.7)[:int(rng.integers(1, 3))]])
+        if u.size < 3:
+            continue
+        f = _timed(u, rpm, dur, cyl=cyl)
+        chance += f.cycle_locking >= R.CYCLE_TICK_MIN_LOCKING
+        claimed += R.once_per_cycle_tick(f)
+        n += 1
+    a = R.UNLOCKED_P
+    bound = a + 3 * math.sqrt(a * (1 - a) / n)
+    assert chance / n > bound  # what the p-value is for: the resultant alone would claim it more often
+    assert claimed / n <= bound, (claimed, n)
+
+
+def test_a_tick_once_per_cycle_found_in_part_is_a_tick_and_rattle_favouring_one_firing_is_not():
+    rng = np.random.default_rng(14)
+    rpm = 800.0
+    sure = {"coef": [0.0] * len(R.FEATURE_NAMES), "intercept": 5.0, "mu": [0.0] * len(R.FEATURE_NAMES),
+            "sd": [1.0] * len(R.FEATURE_NAMES)}
+    kw = dict(model=sure, speed_reliable=True, estimated_rpm=rpm, rule_rates={})
+    for cyl in (2, 4, 6):
+        periods = 100 * cyl  # 100 engine cycles
+        dur = periods / (cyl / 2.0 * rpm / 60.0)
+        # one cylinder's tick (its instant blurred by 2 % of the period: a long ring), found in 70 % of the cycles,
+        # with a few background impacts at random instants
+        u = np.r_[_train(rng, periods, cyl, 0.4, 0.02, 0.7, cylinder=1), rng.uniform(0, periods - 1, 5)]
+        f = _timed(u, rpm, dur, cyl=cyl, level_sd=0.3)
+        assert not R.repeating_tick(f) and R.once_per_cycle_tick(f), (cyl, f.cycle_locking, R.cycle_locking_p(f))
+        v = R.classify(f, **kw)
+        assert v.reason == "tick" and not v.detected and any("per engine cycle" in x for x in v.notes)
+        # rattle found in part whose detection favours one firing of the cycle four to one (a stronger cylinder):
+        # clustered beyond chance, but spread over the firings: not one per cycle
+        w = np.where(np.arange(cyl) == 1, 4.0, 1.0)
+        r = _train(rng, periods, 1, 0.4, 0.03, 1.0)
+        r = r[rng.random(r.size) < 0.5 * w[np.floor(r).astype(int) % cyl] / w.max()]
+        fr = _timed(r, rpm, dur, cyl=cyl, level_sd=0.3)
+        assert R.cycle_locking_p(fr) <= R.UNLOCKED_P and not R.once_per_cycle_tick(fr), (cyl, fr.cycle_locking)
+    # one cylinder: the firing period is the cycle, a rattle at one phase of it is no cycle tick
+    u = _train(rng, 300, 1, 0.4, 0.03, 0.3)
+    f1 = _timed(u, rpm, 300 / (0.5 * rpm / 60.0), cyl=1)
+    assert f1.cycle_locking >= R.CYCLE_TICK_MIN_LOCKING and not R.once_per_cycle_tick(f1)
+
+
+def test_cycle_locking_p_against_the_exact_tails():
+    # n impacts in one chunk, k of them in one firing period of the cycle and the rest in the other(s): the exact
+    # tail of impacts falling in each firing period with the same chance.  Two firings: two-sided binomial,
+    # P(|2k - n| >= d); the continuity-corrected chi-square(1) form is never below it by more than a factor 1.3
+    # (uncorrected: 1.9; Exp(1), right for three firings or more: 5 to 1e6), and significant where it is.  Four
+    # firings, all in one: 4 (1/4)^n; Gamma(1, 1) is larger (conservative)
+    from scipy.stats import binom
+
+    def feats(n, k, cyl):
+        lock = abs(2 * k - n) / n if cyl == 2 else 1.0
+        return dataclasses.replace(_base(), n_impacts=n, impacts_per_s=n / 3.0, impacts_per_firing=0.1,
+                                   impacts_per_cycle=0.1 * cyl, cycle_locking=lock)
+
+    for n in (10, 16, 24):
+        for k in (n, n - 1, n - 2):
+            d = 2 * k - n
+            exact = min(1.0, 2 * binom.sf((n + d) / 2 - 1, n, 0.5))
+            p = R.cycle_locking_p(feats(n, k, 2))
+            assert p >= exact / 1.3 and (p <= R.UNLOCKED_P or exact > R.UNLOCKED_P / 10), (n, k, p, exact)
+        assert R.cycle_locking_p(feats(n, n, 4)) >= 4 * 0.25 ** n
+    assert R.cycle_locking_p(feats(10, 10, 1)) == 1.0  # one firing per cycle: nothing to compare

@@ -127,7 +127,7 @@ def _stages(f: Path) -> dict:
         track, reliable, _ = timed("tacholess speed", lambda: P._speed_track(
             ps, plan, P.SpeedSource(), layout, acfg, None))
         timed("pass 2 (impact bands)", lambda: P._stream_bands(src, plan, ps, block_frames=1 << 17, progress=None))
-        out = timed("rattle features, verdict", lambda: P._rattle_stage(ps, plan, track, reliable, layout))
+        out = timed("rattle features, verdict", lambda: P._rattle_stage(ps, plan, track, reliable, layout, acfg=acfg))
         th, r_low = out[3], out[4]
         timed("orders (spectrum, VK)", lambda: P._order_stage(
             ps, plan, track, th, r_low, layout, orders_vk=None, vk_bandwidth_orders=acfg.vk_bandwidth_orders,

@@ -122,13 +122,21 @@ def _stage_rattle(seed, snr_db, stage=True, jitter=0.03, f_fire=F_FIRE):
 
 
 def _found(x, monkeypatch=None, rpm=RPM, cylinders=4, **settings):
-    """Impacts the analysis finds (speed given), with rattle-module constants set for the call."""
-    for k, v in settings.items():
-        monkeypatch.setattr(R, k, v)
-    n = analyze_array(x, FS, speed=SpeedSource(rpm=rpm), cylinders=cylinders,
-                      with_orders=False).features.n_impacts
-    if settings:
-        monkeypatch.undo()
+    """Impacts the analysis finds in the impact band (speed given; the lower band, which has its own tests in
+    tests/test_lower_band.py, left out), with rattle-module constants set for the call."""
+    import rattlediag.analysis.pipeline as P
+
+    orig = P._low_band_inputs
+    P._low_band_inputs = lambda *a, **k: None
+    try:
+        for k, v in settings.items():
+            monkeypatch.setattr(R, k, v)
+        n = analyze_array(x, FS, speed=SpeedSource(rpm=rpm), cylinders=cylinders,
+                          with_orders=False).features.n_impacts
+    finally:
+        P._low_band_inputs = orig
+        if settings:
+            monkeypatch.undo()
     return n
 
 
@@ -167,7 +175,9 @@ def test_the_speed_free_path_has_no_low_pass_impacts(monkeypatch):
     low-pass events' repetition: the speed-free evidence counts the three-band impacts only (here none), while the
     crank-angle features count the stage-path ones."""
     x, n_true = _stage_rattle(0, 9.0)
+    monkeypatch.setattr("rattlediag.analysis.pipeline._low_band_inputs", lambda *a, **k: None)
     r = analyze_array(x, FS, speed=SpeedSource(rpm=RPM), with_orders=False, speed_free=True)
+    monkeypatch.undo()
     free, _ = r.extra["speed_free"]
     assert r.features.n_impacts >= 0.5 * n_true
     assert free.n_impacts == _found(x, monkeypatch, IMPACT_LOWPASS_TOP_DB=math.inf) == 0

@@ -21,6 +21,7 @@ peak resident set).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -184,6 +185,10 @@ class AnalysisResult:
                 "reason": v.reason,
                 "model_probability": v.model_probability,
                 "evidence": ("speed_free" if fr is not None else "speed") if f else None,
+                # the band whose impacts the features and the verdict rest on (docs/physics.md#lower-band)
+                "impact_band_Hz": self.impulsiveness.get("impact_band_Hz"),
+                "lower_band": bool(self.impulsiveness.get("impact_band_Hz")
+                                   and self.impulsiveness["impact_band_Hz"] != self.impulsiveness.get("band_Hz")),
                 "features": f.to_dict() if f else None,
                 "speed_free": ({**self.extra["speed_free"][1].to_dict(),
                                 "features": self.extra["speed_free"][0].to_dict()}
@@ -394,25 +399,46 @@ def whiten_frame(order: int, fs: float) -> int:
     return max(2 * int(order) + 2, 2 * int(round(WHITEN_FRAME_S * fs / 2)))
 
 
+def _prewhitener(bg: np.ndarray | None, n: int, fs: float, band: tuple, order: int) -> np.ndarray:
+    """The prediction-error filter of the background power spectrum ``bg`` (frames of ``n`` samples at ``fs``) of
+    ``order`` taps, with a white floor :data:`WHITEN_LOADING` times its mean inside ``band`` and without its DC bin
+    (see :func:`_whitening_filter`); the identity without a background."""
+    from .spectra import prediction_error_filter
+
+    if order < 1 or bg is None:
+        return np.ones(1)
+    f = np.fft.rfftfreq(n, 1.0 / fs)
+    inside = (f >= band[0]) & (f <= band[1])
+    if not inside.any() or not np.mean(bg[inside]) > 0:
+        return np.ones(1)
+    bg = bg.copy()
+    bg[0] = bg[1]  # frames of >= 4 samples: at least 3 bins
+    bg += WHITEN_LOADING * float(np.mean(bg[inside]))
+    return prediction_error_filter(bg, n, order, loading=0.0)
+
+
 def _whitening_filter(ps: _Pass, plan: _Plan) -> np.ndarray:
     """The prediction-error filter (:func:`~rattlediag.analysis.spectra.prediction_error_filter`) of the signal's
     background (:class:`BackgroundSpectrum` of the first pass), with a white floor :data:`WHITEN_LOADING` times its
     mean inside the impact band and without its DC bin: a DC offset or a strong line below the band
     (engine orders, mains) would otherwise raise the floor over the band and switch its whitening off.  The whole
     spectrum is whitened, so what lies below the band is suppressed before the band filter's skirts can pass it."""
-    from .spectra import prediction_error_filter
+    # None: no frame (prewhitening off, or a record shorter than one frame)
+    return _prewhitener(ps.background.result(), ps.background.n, plan.fs, plan.band, plan.whiten_order)
 
-    bg = ps.background.result()  # None: no frame (prewhitening off, or a record shorter than one frame)
-    if plan.whiten_order < 1 or bg is None:
-        return np.ones(1)
-    f = np.fft.rfftfreq(ps.background.n, 1.0 / plan.fs)
-    inside = (f >= plan.band[0]) & (f <= plan.band[1])
-    if not inside.any() or not np.mean(bg[inside]) > 0:
-        return np.ones(1)
-    bg = bg.copy()
-    bg[0] = bg[1]  # frames of >= 4 samples: at least 3 bins
-    bg += WHITEN_LOADING * float(np.mean(bg[inside]))
-    return prediction_error_filter(bg, ps.background.n, plan.whiten_order, loading=0.0)
+
+LOW_BAND_HZ = (250.0, 1600.0)
+"""The lower impact band [Hz], taken from the ~4 kHz decimated signal (its upper edge at most 0.4 x that rate, under
+the decimator's 0.8 x Nyquist): where an impact heard through a shaft/bearing stage without a high-frequency floor
+(docs/physics.md#transmission-stage) puts its energy, under the impact band (docs/physics.md#lower-band)."""
+LOW_BAND_MIN_IMPACTS = 20
+"""Impacts the lower band must find before the record is judged on it (:func:`_choose_band`)."""
+LOW_BAND_GAIN = 2.0
+"""... and how many times more than the impact band finds (:func:`_choose_band`): the band where the impulses are."""
+LOW_BAND_MIN_OCCUPANCY = 0.5
+"""... in at least this fraction of the firing periods (:func:`_choose_band`): neutral rattle is impacts in most
+firing periods (shared reference §9), while the real idle recordings here hold 1.5-5.5 abrupt events per second in
+the lower band (antberg clips, 0.06-0.2 of their firing periods) without any rattle."""
 
 
 def _plan(src: SignalSource, channel, pa_per_unit, speed: SpeedSource, acfg) -> _Plan:
@@ -619,6 +645,61 @@ def _stream_bands(src: SignalSource, plan: _Plan, ps: _Pass, *, block_frames: in
     ps.bmom, ps.submom = bmom, submom
 
 
+LOW_BAND_BLOCK = 1 << 18
+"""Decimated samples filtered at once for the lower band (bounded temporaries on long records)."""
+
+
+def _low_band_inputs(ps: _Pass, plan: _Plan, acfg, spectra=None) -> RattleInputs | None:
+    """:class:`RattleInputs` of the lower impact band :data:`LOW_BAND_HZ`, filtered from the decimated signal of the
+    first pass as :func:`_stream_bands` filters the impact band (prewhitened envelope at the decimated rate, three
+    log-equal sub-bands and their envelopes at a quarter of it); None when the impact band already reaches down
+    there (``analysis.band_low_Hz`` under 1.5 x its lower edge) or the decimated rate leaves no room for it."""
+    from scipy.signal import butter
+
+    fs_low = plan.fs / plan.q
+    lo, hi = LOW_BAND_HZ[0], min(LOW_BAND_HZ[1], 0.4 * fs_low)
+    if plan.band[0] <= 1.5 * lo or hi < 2.5 * lo or ps.x_low.size < 64:
+        return None
+    x = ps.x_low
+    order = whiten_order(fs_low, acfg.prewhiten_ms)
+    bg = BackgroundSpectrum(whiten_frame(order, fs_low))
+    if order > 0:
+        for a in range(0, x.size, LOW_BAND_BLOCK):
+            bg.update(np.asarray(x[a:a + LOW_BAND_BLOCK], dtype=float))
+    whitef = StreamFIR(_prewhitener(bg.result(), bg.n, fs_low, (lo, hi), order))
+    bandf = StreamFilter(butter(4, [lo, hi], btype="band", fs=fs_low, output="sos"))
+    centre = math.sqrt(lo * hi)
+    highf = StreamFilter(butter(4, [centre, hi], btype="band", fs=fs_low, output="sos"))
+    envf = StreamFilter(butter(2, min(400.0, 0.4 * fs_low / 2), fs=fs_low, output="sos"))
+    edges = np.geomspace(lo, hi, 4)
+    subf = [StreamFilter(butter(3, [edges[i], edges[i + 1]], btype="band", fs=fs_low, output="sos"))
+            for i in range(3)]
+    q_sub = plan.q_sub // plan.q
+    subenvf = [StreamFilter(butter(2, min(200.0, 0.4 * fs_low / q_sub), fs=fs_low, output="sos")) for _ in range(3)]
+    bmom, hmom, submom = Moments(), Moments(), [Moments() for _ in range(3)]
+    env_parts = Buffer(x.size + 2)
+    sub_parts = [Buffer(x.size // q_sub + 2) for _ in range(3)]
+    sub_phase = 0
+    for a in range(0, x.size, LOW_BAND_BLOCK):
+        xb = np.asarray(x[a:a + LOW_BAND_BLOCK], dtype=float)
+        b = bandf(xb)
+        bmom.update(b)
+        hmom.update(highf(xb))
+        for k in range(3):
+            bk = subf[k](xb)
+            submom[k].update(bk)
+            ek = subenvf[k](bk * bk)
+            sub_parts[k].append(np.sqrt(np.maximum(ek[sub_phase::q_sub], 0.0)))
+        sub_phase = (sub_phase - xb.size) % q_sub
+        bw = whitef(b)
+        env_parts.append(np.sqrt(np.maximum(envf(bw * bw), 0.0)))
+    return RattleInputs(env=env_parts.array(), fs_env=fs_low, band_kurtosis=bmom.kurtosis, band_crest=bmom.crest_factor,
+                        band_ms=bmom.mean_square, low_ms=ps.ms_sum["low"] / ps.n, high_ms=hmom.mean_square,
+                        band_hz=(lo, hi), subband_kurtosis=tuple(sm.kurtosis for sm in submom),
+                        subband_ms=tuple(sm.mean_square for sm in submom),
+                        subband_env=tuple(sp.array() for sp in sub_parts), fs_subband=fs_low / q_sub, spectra=spectra)
+
+
 def _levels(ps: _Pass, plan: _Plan) -> tuple[float, float, dict]:
     """Z and A Leq [dB re 20 µPa] and the impulsiveness figures."""
     silent = ps.mom.peak == 0.0
@@ -689,7 +770,7 @@ def _band_spectra(src: SignalSource, plan: _Plan, n: int, block_frames: int):
 
 
 def _rattle_stage(ps: _Pass, plan: _Plan, track: RpmTrack, reliable: bool, layout: EngineLayout,
-                  speed_free: bool | None = None, spectra=None):
+                  speed_free: bool | None = None, spectra=None, acfg=None):
     """Rattle features and the verdict; warnings about what the verdict could not use.
 
     With a reliable speed the verdict rests on the crank angle (:func:`rattlediag.analysis.rattle.classify`);
@@ -710,15 +791,46 @@ def _rattle_stage(ps: _Pass, plan: _Plan, track: RpmTrack, reliable: bool, layou
                        subband_ms=tuple(sm.mean_square for sm in ps.submom),
                        subband_env=ps.sub_env, fs_subband=plan.fs / plan.q_sub, spectra=spectra)
     features = rattle_features(inp, th[:m], r_low[0:m:64], cylinders=layout.cylinders, strokes=layout.strokes)
-    est = float(np.median(track.rpm)) if track.source == "estimated" and track.rpm.size else None
     free = None
     if not reliable or speed_free:
         free = speed_free_features(inp, cylinders=layout.cylinders, strokes=layout.strokes)
+    band_used = plan.band
+    if reliable and acfg is not None:
+        # the impact band's envelopes have served: freed before the lower band's are made (one hour at 48 kHz: 101 MB)
+        del inp
+        ps.env, ps.sub_env = np.zeros(0, np.float32), ()
+        low = _low_band_inputs(ps, plan, acfg, spectra)
+        if low is not None:
+            ml = min(low.env.size, th.size)
+            low = dataclasses.replace(low, env=low.env[:ml])
+            f_low = _choose_band(features, low, th[:ml], r_low[0:ml:64], layout)
+            if f_low is not None:
+                features, band_used = f_low, low.band_hz
+            del low
+    est = float(np.median(track.rpm)) if track.source == "estimated" and track.rpm.size else None
     if reliable:
         verdict = classify(features, speed_reliable=True, estimated_rpm=est)
     else:
         verdict = classify_speed_free(*free)
-    return features, verdict, list(verdict.notes), th, r_low, free
+    return features, verdict, list(verdict.notes), th, r_low, free, band_used
+
+
+def _choose_band(features: RattleFeatures, low: RattleInputs, th, rpm_env, layout: EngineLayout):
+    """The features of the lower band ``low`` when the record's impulses are there, else None: it finds at least
+    :data:`LOW_BAND_MIN_IMPACTS` impacts (:func:`rattlediag.analysis.rattle.impacts` with ``lower_band``: all of
+    them judged by the commanded-train test) and :data:`LOW_BAND_GAIN` times as many as the impact band."""
+    from .rattle import impacts
+
+    fo = layout.cylinders / (layout.strokes / 2.0)
+    f_fire = fo * float(np.median(rpm_env)) / 60.0 if np.size(rpm_env) else 1.0
+    pk = impacts(low, f_fire, th, cylinders=layout.cylinders, strokes=layout.strokes, lower_band=True)
+    if pk.size < LOW_BAND_MIN_IMPACTS or pk.size < LOW_BAND_GAIN * features.n_impacts:
+        return None
+    n_fire = fo * float(th[th.size - 1] - th[0]) / (2 * math.pi)
+    periods = np.unique(np.floor(fo * np.asarray(th[pk], dtype=float) / (2 * math.pi))).size
+    if periods < LOW_BAND_MIN_OCCUPANCY * max(math.floor(n_fire), 1):
+        return None
+    return rattle_features(low, th, rpm_env, cylinders=layout.cylinders, strokes=layout.strokes, lower_band=True)
 
 
 def _order_stage(ps: _Pass, plan: _Plan, track: RpmTrack, th, r_low, layout: EngineLayout, *, orders_vk,
@@ -857,8 +969,9 @@ def analyze_source(
     free = None
     ospec, strongest, vk_tracks = None, [], {}
     if track is not None and not silent:
-        features, verdict, w, th, r_low, free = _rattle_stage(
-            ps, plan, track, reliable, layout, speed_free, _band_spectra(src, plan, ps.n, block_frames))
+        features, verdict, w, th, r_low, free, band_used = _rattle_stage(
+            ps, plan, track, reliable, layout, speed_free, _band_spectra(src, plan, ps.n, block_frames), acfg)
+        impuls["impact_band_Hz"] = list(band_used)
         warn += w
         impuls.update({
             "envelope_modulation_firing": features.envelope_modulation,

@@ -502,7 +502,8 @@ def commanded_train(u: np.ndarray, cylinders: int = 1, firing_period_deg: float 
     return False
 
 
-def impacts(inp: "RattleInputs", f_fire: float, theta_env=None, *, cylinders: int = 4, strokes: int = 4) -> np.ndarray:
+def impacts(inp: "RattleInputs", f_fire: float, theta_env=None, *, cylinders: int = 4, strokes: int = 4,
+            lower_band: bool = False) -> np.ndarray:
     """Impacts of the impact-band envelope: candidate peaks (:func:`detect_impacts`) that ring the
     band and start abruptly (:func:`impact_stages`).
 
@@ -531,6 +532,10 @@ def impacts(inp: "RattleInputs", f_fire: float, theta_env=None, *, cylinders: in
         their repetition by).
     cylinders, strokes : int
         Engine layout (:func:`commanded_train`: firings per engine cycle, the firing period in crank degrees).
+    lower_band : bool
+        ``inp`` is the lower impact band (docs/physics.md#lower-band), where combustion noise rings all three
+        sub-bands: every event there, not only the low-pass ones, is judged by the commanded-train test (and none
+        counts without a crank angle).
 
     Returns
     -------
@@ -538,18 +543,29 @@ def impacts(inp: "RattleInputs", f_fire: float, theta_env=None, *, cylinders: in
         Envelope sample indices of the impacts.
     """
     events, raw, abrupt = _impact_stages(inp, f_fire)
+    if lower_band and theta_env is None:
+        return events[:0]
     if raw is None:
         return events[abrupt]
     ring = abrupt & ringing_subbands(np.minimum(raw, EXCESS_CAP_DB))
     if theta_env is None:
         return events[ring]
     low = abrupt & ~ring & lowpass_profile(raw)
-    if low.any():
+    judged = (low | ring) if lower_band else low
+    if judged.any():
         fo = cylinders / (strokes / 2.0)
-        # the crank angle at each event's sub-sample peak (the 4 kHz grid alone is 0.35 deg CA of jitter at idle)
-        u = _firing_cycles_at_peaks(np.asarray(inp.env), events[low], theta_env, fo)
-        if commanded_train(u, cylinders, 360.0 / fo):
+        # the crank angle at each event's sub-sample peak (the 4 kHz grid alone is 0.35 deg CA of jitter at idle);
+        # in the lower band also at its onset (:func:`_onset_positions`)
+        env = np.asarray(inp.env)
+        u = _firing_cycles_at_peaks(env, events[judged], theta_env, fo)
+        commanded = commanded_train(u, cylinders, 360.0 / fo)
+        if lower_band and not commanded:  # its peaks, or its onsets, repeat
+            u = _firing_cycles_at(_onset_positions(env, events[judged], int(ONSET_MAX_S * inp.fs_env)), theta_env, fo)
+            commanded = commanded_train(u, cylinders, 360.0 / fo)
+        if commanded:
             low[:] = False
+            if lower_band:
+                ring[:] = False
     return events[ring | low]
 
 
@@ -970,15 +986,55 @@ def _firing_cycles_at_peaks(env: np.ndarray, pk: np.ndarray, theta_env, fo: floa
     """The crank angle at the envelope peaks ``pk`` refined to a fraction of a sample (:func:`_peak_positions`), in
     firing periods (``fo theta / 2 pi``, ``fo`` the firing order), interpolated between the samples of ``theta_env``
     [rad] (an array or a :class:`~rattlediag.analysis.rpm.CrankAngleOnSamples`, read at the samples asked for)."""
-    pos = _peak_positions(env, pk)
-    i0 = np.clip(np.floor(pos).astype(int), 0, env.size - 2)
+    return _firing_cycles_at(_peak_positions(env, pk), theta_env, fo)
+
+
+def _firing_cycles_at(pos: np.ndarray, theta_env, fo: float) -> np.ndarray:
+    """The crank angle at fractional envelope sample positions ``pos``, in firing periods (``fo theta / 2 pi``),
+    interpolated between the samples of ``theta_env`` [rad]."""
+    n = int(theta_env.size) if hasattr(theta_env, "size") else len(theta_env)
+    i0 = np.clip(np.floor(pos).astype(int), 0, n - 2)
     th0, th1 = np.asarray(theta_env[i0], dtype=float), np.asarray(theta_env[i0 + 1], dtype=float)
     return fo * (th0 + (pos - i0) * (th1 - th0)) / (2 * math.pi)
 
 
+ONSET_LEVEL = 0.5
+"""Fraction of an event's envelope peak whose crossing on the rising edge is the event's onset
+(:func:`_onset_positions`)."""
+ONSET_MAX_S = 4e-3
+"""How far before its peak an event's onset is looked for [s] (:func:`_onset_positions`)."""
+
+
+def _onset_positions(env: np.ndarray, pk: np.ndarray, max_back: int) -> np.ndarray:
+    """The onsets of the events peaking at ``pk`` [fractional envelope samples]: where the envelope last crosses
+    :data:`ONSET_LEVEL` of the peak before it (within ``max_back`` samples; linear between the samples).
+
+    In the lower impact band (docs/physics.md#lower-band) an event's envelope peak is broad (a 450 Hz stage with
+    damping 0.1 rings for 3.5 ms, the band is 1.35 kHz wide) and background noise moves its maximum: identical clicks
+    once per firing at 6 dB over the background read 2.4 deg CA of timing scatter at their peaks, 0.5 deg at their
+    onsets (0.65 / 1.0 / 2.7 deg with a jitter of 0.5 / 1 / 3 deg CA; tests/test_lower_band.py).  A sharper click
+    (the render's engine noise, its 2 deg CA pressure rise, at 1000 rpm) reads 0.8 deg at its peaks and 1.0 at its
+    onsets: :func:`impacts` takes a lower-band train as commanded when either repeats."""
+    pk = np.asarray(pk, dtype=int)
+    if pk.size == 0:
+        return np.zeros(0)
+    w = max(1, int(max_back))
+    j = np.clip(pk[:, None] - np.arange(w, -1, -1)[None, :], 0, env.size - 1)  # oldest .. the peak
+    e = np.asarray(env[j], dtype=float)
+    h = ONSET_LEVEL * e[:, -1:]
+    below = e < h
+    # the last sample under the level before the peak (none: the window's start)
+    last = np.where(below.any(axis=1), w - np.argmax(below[:, ::-1], axis=1), 0)
+    last = np.minimum(last, w - 1)
+    r = np.arange(pk.size)
+    a, b = e[r, last], e[r, last + 1]
+    frac = np.where(b > a, (h[:, 0] - a) / np.where(b > a, b - a, 1.0), 0.0)
+    return j[r, last] + np.clip(frac, 0.0, 1.0)
+
+
 def rattle_features(
     inp: RattleInputs, theta_env: np.ndarray, rpm_env: np.ndarray, *, cylinders: int = 4, strokes: int = 4,
-    n_bins: int = 36, lowpass: bool = True,
+    n_bins: int = 36, lowpass: bool = True, lower_band: bool = False,
 ) -> RattleFeatures:
     """Compute the rattle features.
 
@@ -997,12 +1053,15 @@ def rattle_features(
         Bins of the firing-cycle phase histogram.
     lowpass : bool
         Count the low-pass impacts of a shaft/bearing stage (:func:`impacts` with the crank angle ``theta_env``).
+    lower_band : bool
+        ``inp`` is the lower impact band (:func:`impacts`).
     """
     fo = cylinders / (strokes / 2.0)
     env = np.asarray(inp.env)
     dur = env.size / inp.fs_env
     f_fire = fo * float(np.median(rpm_env)) / 60.0 if np.size(rpm_env) else 1.0
-    pk = impacts(inp, f_fire, theta_env if lowpass else None, cylinders=cylinders, strokes=strokes)
+    pk = impacts(inp, f_fire, theta_env if lowpass else None, cylinders=cylinders, strokes=strokes,
+                 lower_band=lower_band)
     n_fire = max(float(fo * (theta_env[-1] - theta_env[0]) / (2 * math.pi)), 1e-9) if env.size > 1 else 1e-9
     m = float(np.mean(env, dtype=float)) if env.size else 0.0
     # the firing-order modulation and the impacts' phases are judged per chunk (chunked_locking: a

@@ -73,8 +73,10 @@ def analyze_cmd(
     The speed comes from one of --rpm, --rpm-channel/--rpm-scale,
     --tacho-channel/--pulses-per-rev, --rpm-csv, or (none given) is estimated
     from the signal.  Rattle is judged from impacts in the housing-resonance
-    band (analysis.band_low_Hz..band_high_Hz): neutral gear rattle hits in most
-    firing periods at fixed crank-angle phases; sparse, unlocked or
+    band (analysis.band_low_Hz..band_high_Hz), or, with a reliable speed, in the
+    lower band 250-1600 Hz when most firing periods hold impacts there that do
+    not repeat as combustion does (impacts through a shaft/bearing stage): neutral
+    gear rattle hits in most firing periods at fixed crank-angle phases; sparse, unlocked or
     non-engine-periodic impulses are not rattle.  Severity 0 = none, 1..10 =
     just detectable..dominant.  Several files or folders run in one process;
     a file that fails is reported and the others still run (exit 2).
@@ -198,6 +200,9 @@ def _unc(doc) -> str:
 
 def _rattle_text(rat) -> str:
     free = ", speed-free evidence" if rat.get("evidence") == "speed_free" else ""
+    if rat.get("lower_band"):
+        lo, hi = rat["impact_band_Hz"]
+        free += f", impacts in the lower band {lo:g}-{hi:g} Hz"
     if rat["detected"]:
         return (f"YES (probability {rat['probability']:.2f}, confidence {rat['confidence']:.2f}, severity "
                 f"{rat['severity']}, {rat['impacts_per_s']:.1f} impacts/s, {rat['regime']}{free})")

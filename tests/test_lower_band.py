@@ -1,0 +1,190 @@
+"""The lower impact band (docs/physics.md#lower-band): impacts heard through a shaft/bearing stage without a
+high-frequency floor put their energy at 250-1600 Hz, under the impact band; the record is judged there when its
+impulses are there, and every event there is judged by the commanded-train test."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.signal import butter, sosfilt
+
+import rattlediag.analysis.pipeline as P
+from rattlediag.analysis.pipeline import SpeedSource, analyze_array
+
+FS, RPM, DUR = 16000.0, 800.0, 6.0
+F_FIRE = RPM / 60.0 * 2.0
+LOW = P.LOW_BAND_HZ
+HIGH = (1000.0, 7200.0)
+
+
+def _ms(band, y):
+    return float(np.mean(sosfilt(butter(4, band, btype="band", fs=FS, output="sos"), y) ** 2))
+
+
+def _background(n, rng):
+    """Noise falling at 20 dB/decade above 200 Hz, as an engine's does (slower than a stage's 40 dB/decade)."""
+    return sosfilt(butter(1, 200.0, fs=FS, output="sos"), rng.standard_normal(n))
+
+
+@pytest.fixture(scope="module")
+def default_rattle(tmp_path_factory):
+    """The embedded configuration's rattle at 800 rpm (double-sided, through the default 450 Hz stage and housing),
+    rendered alone: the product's own rattle."""
+    import soundfile as sf
+
+    from rattlediag import config
+    from rattlediag.jobs.render import write_render
+
+    f = tmp_path_factory.mktemp("lower") / "r.wav"
+    side = write_render(f, config.default(), speed_rpm=RPM, duration_s=DUR, fs=FS, engine_noise=False, seed=0)
+    x, fs = sf.read(f)
+    assert fs == FS
+    return x, int(side["impacts"])
+
+
+def _analyze(y, monkeypatch=None, lower=True, **kw):
+    if not lower:
+        monkeypatch.setattr(P, "_low_band_inputs", lambda *a, **k: None)
+    r = analyze_array(y, FS, speed=kw.pop("speed", SpeedSource(rpm=RPM)), with_orders=False, **kw)
+    if not lower:
+        monkeypatch.undo()
+    return r
+
+
+@pytest.mark.parametrize("snr_low_dB", [0.0, 3.0])
+def test_the_default_rattle_is_found_in_the_lower_band(default_rattle, snr_low_dB, monkeypatch, rng):
+    """Over a background falling at 20 dB/decade, at 0 / +3 dB in 250-1600 Hz, the default rattle lies under the
+    background in the impact band (the stage falls at 40 dB/decade above 450 Hz): the impact band finds next to none
+    of its impacts; the lower band finds them in most of the firing periods (the render has impacts in every one:
+    4.2 per period, bounces included), and never more than there are."""
+    x, n_true = default_rattle
+    bg = _background(x.size, rng)
+    g = math.sqrt(_ms(LOW, x) / _ms(LOW, bg) / 10 ** (snr_low_dB / 10))
+    y = x + g * bg
+    assert 10 * math.log10(_ms(HIGH, x) / _ms(HIGH, g * bg)) < snr_low_dB  # precondition: worse up there
+    r = _analyze(y)
+    assert r.impulsiveness["impact_band_Hz"] == list(LOW)
+    assert r.features.n_impacts <= n_true
+    assert r.features.firing_occupancy >= 0.6  # 0.75-0.9 (the band is chosen from 0.5)
+    r0 = _analyze(y, monkeypatch, lower=False)
+    assert r0.impulsiveness["impact_band_Hz"] == list(HIGH)
+    assert r0.features.n_impacts < 0.1 * r.features.n_impacts
+
+
+def _clicks(rng, jitter_deg, occupancy=1.0, f_fire=F_FIRE):
+    """One click per firing period at 0.3 of it: an impulse through a 450 Hz second-order stage (damping 0.1),
+    timing jitter ``jitter_deg`` [deg CA], amplitude lognormal 0.3, present in ``occupancy`` of the periods, 6 dB
+    over the background in 250-1600 Hz."""
+    from scipy.signal import bilinear, lfilter
+
+    n = int(FS * DUR)
+    wb, zb = 2 * math.pi * 450.0, 0.1
+    b, a = bilinear([wb**2], [1.0, 2 * zb * wb, wb**2], FS)
+    m = int(DUR * f_fire)
+    u = np.arange(m) + 0.3 + rng.normal(0.0, jitter_deg / 180.0, m)
+    u = u[(rng.random(m) < occupancy) & (u > 0.5) & (u < DUR * f_fire - 1)]
+    imp = np.zeros(n)
+    np.add.at(imp, (u / f_fire * FS).astype(int), rng.lognormal(0.0, 0.3, u.size))
+    x = lfilter(b, a, imp)
+    bg = _background(n, rng)
+    return x + bg * math.sqrt(_ms(LOW, x) / _ms(LOW, bg) / 10 ** 0.6), u.size
+
+
+def test_a_commanded_train_in_the_lower_band_is_set_aside(rng):
+    """Clicks repeating within the combustion's timing scatter (0.5 deg CA) are what a combustion or an injector
+    gives through the structure: in the lower band all of them are set aside (the band is not switched); the same
+    clicks scattering by 4 deg CA, as a loose gear's free flights do, are found there."""
+    x, n = _clicks(rng, 0.5)
+    r = _analyze(x)
+    assert r.impulsiveness["impact_band_Hz"] == list(HIGH)
+    x, n = _clicks(rng, 4.0)
+    r = _analyze(x)
+    assert r.impulsiveness["impact_band_Hz"] == list(LOW)
+    assert 0.5 * n <= r.features.n_impacts <= n
+
+
+@pytest.mark.parametrize("rpm", [700.0, 1000.0])
+def test_the_renders_engine_noise_alone_is_set_aside_in_the_lower_band(rpm, monkeypatch):
+    """The render's engine noise clicks once per firing (its 2 deg CA pressure rise) in the lower band too, abruptly
+    and ringing its three sub-bands: at 700 rpm a quarter of them stand out (not most firing periods), at 1000 rpm
+    most, and what sets them aside there is their repetition with the crank (the commanded-train test); with it
+    switched off the band would be switched to them."""
+    from rattlediag import config
+    from rattlediag.analysis import rattle as R
+    from rattlediag.synthesis.engine_noise import EngineNoise, engine_noise_for
+
+    x = EngineNoise(engine_noise_for(config.default(), speed_rpm=rpm), fs=FS, seed=1).block(int(DUR * FS))
+    firings = DUR * rpm / 30.0
+    r = analyze_array(x, FS, speed=SpeedSource(rpm=rpm), with_orders=False)
+    assert r.impulsiveness["impact_band_Hz"] == list(HIGH)
+    assert r.features.n_impacts < 0.1 * firings
+    monkeypatch.setattr(R, "COMMANDED_SCATTER_DEG", -1.0)
+    r = analyze_array(x, FS, speed=SpeedSource(rpm=rpm), with_orders=False)
+    if rpm == 1000.0:
+        assert r.impulsiveness["impact_band_Hz"] == list(LOW)
+        assert r.features.n_impacts > 0.6 * firings
+    else:
+        assert r.impulsiveness["impact_band_Hz"] == list(HIGH)
+
+
+def test_sparse_lower_band_events_do_not_switch_the_band(rng):
+    """Abrupt events in a minority of the firing periods (a quarter here; the real idle recordings hold them in
+    0.06-0.2) are not neutral rattle's impacts in most periods: the record stays judged in the impact band."""
+    x, n = _clicks(rng, 4.0, occupancy=0.25)
+    assert n >= P.LOW_BAND_MIN_IMPACTS
+    assert _analyze(x).impulsiveness["impact_band_Hz"] == list(HIGH)
+
+
+def test_no_lower_band_without_a_crank_angle_or_when_the_band_reaches_down(rng, monkeypatch):
+    """Without a reliable speed nothing judges the lower band's repetition (its events are combustion as often as
+    rattle); with ``analysis.band_low_Hz`` set under 375 Hz the impact band holds the lower band already."""
+    from rattlediag.analysis import rattle as R
+    from rattlediag.analysis.rpm import rpm_constant
+    from rattlediag.config import AnalysisConfig
+
+    x, n = _clicks(rng, 4.0)
+    assert _analyze(x).impulsiveness["impact_band_Hz"] == list(LOW)  # precondition
+    # the same speed, taken as unreliable: the speed-free path, no lower band
+    monkeypatch.setattr(P, "_speed_track", lambda ps, plan, *a, **k: (rpm_constant(RPM, ps.n / plan.fs), False, []))
+    r = analyze_array(x, FS, with_orders=False)
+    monkeypatch.undo()
+    assert not r.extra["speed_reliable"] and r.impulsiveness["impact_band_Hz"] == list(HIGH)
+    # and no lower-band impact is counted without a crank angle
+    low = P._low_band_inputs(*_pass_and_plan(x))
+    assert R.impacts(low, F_FIRE, None, lower_band=True).size == 0
+    r = _analyze(x, acfg=AnalysisConfig(band_low_Hz=300.0))
+    assert r.impulsiveness["impact_band_Hz"] == [300.0, 7200.0]
+
+
+def _pass_and_plan(x):
+    """The first pass of :mod:`rattlediag.analysis.pipeline` over ``x`` (its decimated signal) and its plan."""
+    from rattlediag.analysis.io import SignalSource
+    from rattlediag.config import AnalysisConfig
+
+    acfg = AnalysisConfig()
+    src = SignalSource(path="<array>", kind="npz", fs=FS, n_frames=x.size, channel_names=("ch0",), subtype="float64",
+                       full_scale=None, _data=np.atleast_2d(x))
+    plan = P._plan(src, 0, None, SpeedSource(rpm=RPM), acfg)
+    ps = P._stream(src, plan, acfg, weighting="Z", loudness=False, block_frames=1 << 17, max_display_frames=100,
+                   progress=None)
+    return ps, plan, acfg
+
+
+@pytest.mark.real_data
+@pytest.mark.parametrize("name", ["audio_train_1_rec.wav", "audio_test_1_rec.wav"])
+def test_render_onto_a_real_idle_recording_round_trip(real_data, name, tmp_path):
+    """The product's own rattle rendered onto a real idle car (`render --onto`, at its predicted level) is found:
+    in the lower band, where its energy is; the recording alone stays judged in the impact band and is no rattle."""
+    from rattlediag.analysis.io import read_signal
+    from rattlediag.jobs.onto import render_onto
+
+    rec = real_data / "antberg_engine" / name
+    x, fs = read_signal(rec)
+    r = analyze_array(x, fs, with_orders=False)
+    assert r.impulsiveness["impact_band_Hz"][0] == 1000.0 and not r.verdict.detected
+    out = tmp_path / "onto.wav"
+    render_onto(rec, out, seed=0)
+    y, _ = read_signal(out)
+    r = analyze_array(y, fs, with_orders=False)
+    assert r.impulsiveness["impact_band_Hz"] == list(LOW)
+    assert r.verdict.detected

@@ -51,49 +51,57 @@ def _analyze(y, monkeypatch=None, lower=True, **kw):
     return r
 
 
-@pytest.mark.parametrize("snr_low_dB", [0.0, 3.0])
-def test_the_default_rattle_is_found_in_the_lower_band(default_rattle, snr_low_dB, monkeypatch, rng):
-    """Over a background falling at 20 dB/decade, at 0 / +3 dB in 250-1600 Hz, the default rattle lies under the
-    background in the impact band (the stage falls at 40 dB/decade above 450 Hz): the impact band finds next to none
+@pytest.mark.parametrize("seed", [0, 1])
+def test_the_default_rattle_is_found_in_the_lower_band(default_rattle, seed, monkeypatch):
+    """Over a background falling at 20 dB/decade, at +6 dB in 250-1600 Hz, the default rattle lies under the
+    background in the impact band (the stage falls at 40 dB/decade above 450 Hz): the impact band finds a fraction
     of its impacts; the lower band finds them in most of the firing periods (the render has impacts in every one:
-    4.2 per period, bounces included), and never more than there are."""
+    4.2 per period, bounces included), on both flanks, and never more than there are.  (At 0-3 dB it finds mostly
+    one flank: one impact per firing, which the lower band cannot tell from combustion, :data:`LOW_BAND_MIN_MULTI`.)"""
+    snr_low_dB = 6.0
     x, n_true = default_rattle
-    bg = _background(x.size, rng)
+    bg = _background(x.size, np.random.default_rng(seed))
     g = math.sqrt(_ms(LOW, x) / _ms(LOW, bg) / 10 ** (snr_low_dB / 10))
     y = x + g * bg
     assert 10 * math.log10(_ms(HIGH, x) / _ms(HIGH, g * bg)) < snr_low_dB  # precondition: worse up there
     r = _analyze(y)
     assert r.impulsiveness["impact_band_Hz"] == list(LOW)
     assert r.features.n_impacts <= n_true
-    assert r.features.firing_occupancy >= 0.6  # 0.75-0.9 (the band is chosen from 0.5)
+    assert r.features.firing_occupancy >= 0.6  # 0.9 (the band is chosen from 0.5)
+    assert r.features.multi_impact_fraction >= P.LOW_BAND_MIN_MULTI
     r0 = _analyze(y, monkeypatch, lower=False)
     assert r0.impulsiveness["impact_band_Hz"] == list(HIGH)
-    assert r0.features.n_impacts < 0.1 * r.features.n_impacts
+    assert r0.features.n_impacts < 0.5 * r.features.n_impacts  # 49 against 187
 
 
-def _clicks(rng, jitter_deg, occupancy=1.0, f_fire=F_FIRE):
-    """One click per firing period at 0.3 of it: an impulse through a 450 Hz second-order stage (damping 0.1),
-    timing jitter ``jitter_deg`` [deg CA], amplitude lognormal 0.3, present in ``occupancy`` of the periods, 6 dB
-    over the background in 250-1600 Hz."""
-    from scipy.signal import bilinear, lfilter
+def _stage():
+    from scipy.signal import bilinear
+
+    wb, zb = 2 * math.pi * 450.0, 0.1
+    return bilinear([wb**2], [1.0, 2 * zb * wb, wb**2], FS)
+
+
+def _clicks(rng, jitter_deg, occupancy=1.0, f_fire=F_FIRE, phases=(0.3, 0.75)):
+    """Clicks at ``phases`` of each firing period (two: both flanks of a double-sided rattle): impulses through a 450
+    Hz second-order stage (damping 0.1), timing jitter ``jitter_deg`` [deg CA], amplitude lognormal 0.3, present in
+    ``occupancy`` of the periods, 6 dB over the background in 250-1600 Hz."""
+    from scipy.signal import lfilter
 
     n = int(FS * DUR)
-    wb, zb = 2 * math.pi * 450.0, 0.1
-    b, a = bilinear([wb**2], [1.0, 2 * zb * wb, wb**2], FS)
     m = int(DUR * f_fire)
-    u = np.arange(m) + 0.3 + rng.normal(0.0, jitter_deg / 180.0, m)
-    u = u[(rng.random(m) < occupancy) & (u > 0.5) & (u < DUR * f_fire - 1)]
+    u = np.concatenate([np.arange(m) + ph + rng.normal(0.0, jitter_deg / 180.0, m) for ph in phases])
+    u = u[(rng.random(u.size) < occupancy) & (u > 0.5) & (u < DUR * f_fire - 1)]
     imp = np.zeros(n)
     np.add.at(imp, (u / f_fire * FS).astype(int), rng.lognormal(0.0, 0.3, u.size))
-    x = lfilter(b, a, imp)
+    x = lfilter(*_stage(), imp)
     bg = _background(n, rng)
     return x + bg * math.sqrt(_ms(LOW, x) / _ms(LOW, bg) / 10 ** 0.6), u.size
 
 
 def test_a_commanded_train_in_the_lower_band_is_set_aside(rng):
-    """Clicks repeating within the combustion's timing scatter (0.5 deg CA) are what a combustion or an injector
-    gives through the structure: in the lower band all of them are set aside (the band is not switched); the same
-    clicks scattering by 4 deg CA, as a loose gear's free flights do, are found there."""
+    """Clicks repeating within the combustion's timing scatter (0.5 deg CA) are what combustion or an injector (a
+    pilot and a main injection) gives through the structure: in the lower band all of them are set aside (the band
+    is not switched); the same clicks scattering by 4 deg CA, as a loose gear's free flights do, are found there."""
     x, n = _clicks(rng, 0.5)
     r = _analyze(x)
     assert r.impulsiveness["impact_band_Hz"] == list(HIGH)
@@ -119,12 +127,52 @@ def test_the_renders_engine_noise_alone_is_set_aside_in_the_lower_band(rpm, monk
     assert r.impulsiveness["impact_band_Hz"] == list(HIGH)
     assert r.features.n_impacts < 0.1 * firings
     monkeypatch.setattr(R, "COMMANDED_SCATTER_DEG", -1.0)
+    monkeypatch.setattr(P, "LOW_BAND_MIN_MULTI", 0.0)  # one click per firing: also set aside by that condition
     r = analyze_array(x, FS, speed=SpeedSource(rpm=rpm), with_orders=False)
     if rpm == 1000.0:
         assert r.impulsiveness["impact_band_Hz"] == list(LOW)
         assert r.features.n_impacts > 0.6 * firings
     else:
         assert r.impulsiveness["impact_band_Hz"] == list(HIGH)
+
+
+def _clatter(rng, coherence, jitter_deg=0.5, snr_db=15.0):
+    """Combustion clatter through the same stage: one burst per firing at 0.3 of the period (timing jitter
+    ``jitter_deg``), each burst's waveform (0.5 ms rise, 1 ms decay) a fixed template mixed with fresh noise
+    (``coherence``: the template's share of its power), ``snr_db`` over the background in 250-1600 Hz."""
+    from scipy.signal import lfilter
+
+    n = int(FS * DUR)
+    m = int(DUR * F_FIRE)
+    u = np.arange(m) + 0.3 + rng.normal(0.0, jitter_deg / 180.0, m)
+    u = u[(u > 0.5) & (u < DUR * F_FIRE - 1)]
+    t = np.arange(int(0.006 * FS)) / FS
+    win = (1 - np.exp(-t / 5e-4)) * np.exp(-t / 1e-3)
+    tmpl = win * np.random.default_rng(7).standard_normal(t.size)
+    src = np.zeros(n + t.size)
+    for ui in u:
+        i = int(ui / F_FIRE * FS)
+        fresh = win * rng.standard_normal(t.size)
+        w = math.sqrt(coherence) * tmpl / np.std(tmpl) + math.sqrt(1 - coherence) * fresh / np.std(fresh)
+        src[i:i + t.size] += rng.lognormal(0.0, 0.2) * w
+    x = lfilter(*_stage(), src)[:n]
+    bg = _background(n, rng)
+    return x + bg * math.sqrt(_ms(LOW, x) / _ms(LOW, bg) / 10 ** (snr_db / 10))
+
+
+@pytest.mark.parametrize("coherence", [0.0, 0.5])
+def test_combustion_clatter_once_per_firing_does_not_switch_the_band(coherence, rng, monkeypatch):
+    """Clatter whose bursts are fresh noise in part or whole repeats within 0.5 deg CA, but the lower band cannot time
+    a waveform that is not repeatable (its peaks and onsets scatter by several deg CA; through the 450 Hz stage the
+    shapes all look alike, the stage's own ring-down, while their phase moves with the noise): it passes the
+    commanded-train test.  One event per firing at one crank angle is what combustion does, so the lower band is judged only where
+    the impulses come more often (:data:`rattlediag.analysis.pipeline.LOW_BAND_MIN_MULTI`); without that condition
+    the band would be switched to the clatter."""
+    x = _clatter(rng, coherence)
+    r = _analyze(x)
+    assert r.impulsiveness["impact_band_Hz"] == list(HIGH)
+    monkeypatch.setattr(P, "LOW_BAND_MIN_MULTI", 0.0)
+    assert _analyze(x).impulsiveness["impact_band_Hz"] == list(LOW)
 
 
 def test_sparse_lower_band_events_do_not_switch_the_band(rng):
@@ -173,8 +221,9 @@ def _pass_and_plan(x):
 @pytest.mark.real_data
 @pytest.mark.parametrize("name", ["audio_train_1_rec.wav", "audio_test_1_rec.wav"])
 def test_render_onto_a_real_idle_recording_round_trip(real_data, name, tmp_path):
-    """The product's own rattle rendered onto a real idle car (`render --onto`, at its predicted level) is found:
-    in the lower band, where its energy is; the recording alone stays judged in the impact band and is no rattle."""
+    """The product's own rattle rendered onto a real idle car (`render --onto`, at the recording's own A-weighted
+    level) is found: in the lower band, where its energy is; the recording alone stays judged in the impact band and
+    is no rattle."""
     from rattlediag.analysis.io import read_signal
     from rattlediag.jobs.onto import render_onto
 
@@ -182,8 +231,9 @@ def test_render_onto_a_real_idle_recording_round_trip(real_data, name, tmp_path)
     x, fs = read_signal(rec)
     r = analyze_array(x, fs, with_orders=False)
     assert r.impulsiveness["impact_band_Hz"][0] == 1000.0 and not r.verdict.detected
+    level = render_onto(rec, tmp_path / "probe.wav", seed=0).sidecar["recording_level_dBA"]
     out = tmp_path / "onto.wav"
-    render_onto(rec, out, seed=0)
+    render_onto(rec, out, rattle_level_dBA=level, seed=0)
     y, _ = read_signal(out)
     r = analyze_array(y, fs, with_orders=False)
     assert r.impulsiveness["impact_band_Hz"] == list(LOW)

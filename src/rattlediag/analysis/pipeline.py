@@ -439,6 +439,14 @@ LOW_BAND_MIN_OCCUPANCY = 0.5
 """... in at least this fraction of the firing periods (:func:`_choose_band`): neutral rattle is impacts in most
 firing periods (shared reference §9), while the real idle recordings here hold 1.5-5.5 abrupt events per second in
 the lower band (antberg clips, 0.06-0.2 of their firing periods) without any rattle."""
+LOW_BAND_MIN_MULTI = 0.1
+"""... and with two or more impacts in at least this fraction of the periods that hold one (:func:`_choose_band`):
+one event per firing at one crank angle is what combustion does, and in a 1.35 kHz band the time resolution (~1/B,
+0.7 ms: 3.5 deg CA at 800 rpm) cannot tell a combustion's scatter (0.5-1 deg CA) from a free flight's when the
+waveform is not repeatable (combustion clatter whose bursts are half fresh noise reads 2.6-4.8 deg CA), so the
+lower band is judged only where the impulses come more often than combustion does: both flanks, bounces (the
+default rattle there: 0.21-0.88; clatter once per firing: 0.00-0.02).  A single-sided rattle heard only through a
+stage is not found this way; it stays judged in the impact band."""
 
 
 def _plan(src: SignalSource, channel, pa_per_unit, speed: SpeedSource, acfg) -> _Plan:
@@ -818,7 +826,8 @@ def _rattle_stage(ps: _Pass, plan: _Plan, track: RpmTrack, reliable: bool, layou
 def _choose_band(features: RattleFeatures, low: RattleInputs, th, rpm_env, layout: EngineLayout):
     """The features of the lower band ``low`` when the record's impulses are there, else None: it finds at least
     :data:`LOW_BAND_MIN_IMPACTS` impacts (:func:`rattlediag.analysis.rattle.impacts` with ``lower_band``: all of
-    them judged by the commanded-train test) and :data:`LOW_BAND_GAIN` times as many as the impact band."""
+    them judged by the commanded-train test), :data:`LOW_BAND_GAIN` times as many as the impact band, in
+    :data:`LOW_BAND_MIN_OCCUPANCY` of the firing periods, more than one in :data:`LOW_BAND_MIN_MULTI` of those."""
     from .rattle import impacts
 
     fo = layout.cylinders / (layout.strokes / 2.0)
@@ -827,8 +836,10 @@ def _choose_band(features: RattleFeatures, low: RattleInputs, th, rpm_env, layou
     if pk.size < LOW_BAND_MIN_IMPACTS or pk.size < LOW_BAND_GAIN * features.n_impacts:
         return None
     n_fire = fo * float(th[th.size - 1] - th[0]) / (2 * math.pi)
-    periods = np.unique(np.floor(fo * np.asarray(th[pk], dtype=float) / (2 * math.pi))).size
-    if periods < LOW_BAND_MIN_OCCUPANCY * max(math.floor(n_fire), 1):
+    _, counts = np.unique(np.floor(fo * np.asarray(th[pk], dtype=float) / (2 * math.pi)), return_counts=True)
+    if counts.size < LOW_BAND_MIN_OCCUPANCY * max(math.floor(n_fire), 1):
+        return None
+    if np.mean(counts >= 2) < LOW_BAND_MIN_MULTI:
         return None
     return rattle_features(low, th, rpm_env, cylinders=layout.cylinders, strokes=layout.strokes, lower_band=True)
 

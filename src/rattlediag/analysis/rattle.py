@@ -1018,6 +1018,9 @@ def _onset_positions(env: np.ndarray, pk: np.ndarray, max_back: int) -> np.ndarr
     pk = np.asarray(pk, dtype=int)
     if pk.size == 0:
         return np.zeros(0)
+    if pk.size > ONSET_BLOCK:  # bounded temporaries (a one-hour rattle record has ~1e5 events)
+        return np.concatenate([_onset_positions(env, pk[a:a + ONSET_BLOCK], max_back)
+                               for a in range(0, pk.size, ONSET_BLOCK)])
     w = max(1, int(max_back))
     j = np.clip(pk[:, None] - np.arange(w, -1, -1)[None, :], 0, env.size - 1)  # oldest .. the peak
     e = np.asarray(env[j], dtype=float)

@@ -127,7 +127,6 @@ def test_the_renders_engine_noise_alone_is_set_aside_in_the_lower_band(rpm, monk
     assert r.impulsiveness["impact_band_Hz"] == list(HIGH)
     assert r.features.n_impacts < 0.1 * firings
     monkeypatch.setattr(R, "COMMANDED_SCATTER_DEG", -1.0)
-    monkeypatch.setattr(P, "LOW_BAND_MIN_MULTI", 0.0)  # one click per firing: also set aside by that condition
     r = analyze_array(x, FS, speed=SpeedSource(rpm=rpm), with_orders=False)
     if rpm == 1000.0:
         assert r.impulsiveness["impact_band_Hz"] == list(LOW)
@@ -163,16 +162,47 @@ def _clatter(rng, coherence, jitter_deg=0.5, snr_db=15.0):
 @pytest.mark.parametrize("coherence", [0.0, 0.5])
 def test_combustion_clatter_once_per_firing_does_not_switch_the_band(coherence, rng, monkeypatch):
     """Clatter whose bursts are fresh noise in part or whole repeats within 0.5 deg CA, but the lower band cannot time
-    a waveform that is not repeatable (its peaks and onsets scatter by several deg CA; through the 450 Hz stage the
-    shapes all look alike, the stage's own ring-down, while their phase moves with the noise): it passes the
-    commanded-train test.  One event per firing at one crank angle is what combustion does, so the lower band is judged only where
-    the impulses come more often (:data:`rattlediag.analysis.pipeline.LOW_BAND_MIN_MULTI`); without that condition
-    the band would be switched to the clatter."""
+    a waveform that is not repeatable (its peaks and onsets scatter by several deg CA): it passes the commanded-train
+    test.  What it does not have is an impact's repeatable shape: its rise times scatter (0.33-0.60 ms against
+    0.04-0.19 ms for clicks and the default rattle, :data:`rattlediag.analysis.pipeline.LOW_BAND_MAX_RISE_SPREAD_S`),
+    and it comes once per firing (:data:`rattlediag.analysis.pipeline.LOW_BAND_MIN_MULTI`); without the shape
+    condition the band would be switched to it."""
+    from rattlediag.analysis.rattle import rise_time_spread_s
+
     x = _clatter(rng, coherence)
     r = _analyze(x)
     assert r.impulsiveness["impact_band_Hz"] == list(HIGH)
-    monkeypatch.setattr(P, "LOW_BAND_MIN_MULTI", 0.0)
+    monkeypatch.setattr(P, "LOW_BAND_MAX_RISE_SPREAD_S", math.inf)
     assert _analyze(x).impulsiveness["impact_band_Hz"] == list(LOW)
+    monkeypatch.undo()
+    # the spread itself, against the same clicks with the repeatable shape of an impulse through the stage
+    ps, plan, acfg = _pass_and_plan(x)
+    low = P._low_band_inputs(ps, plan, acfg)
+    th = _crank(ps)
+    from rattlediag.analysis.rattle import impacts
+    spread_clatter = rise_time_spread_s(low.env, impacts(low, F_FIRE, th, lower_band=True), low.fs_env)
+    y, _ = _clicks(rng, 4.0, phases=(0.3,))
+    ps, plan, acfg = _pass_and_plan(y)
+    low = P._low_band_inputs(ps, plan, acfg)
+    spread_clicks = rise_time_spread_s(low.env, impacts(low, F_FIRE, _crank(ps), lower_band=True), low.fs_env)
+    assert spread_clicks < P.LOW_BAND_MAX_RISE_SPREAD_S < spread_clatter
+
+
+def _crank(ps):
+    from rattlediag.analysis.rpm import CrankAngleOnSamples, rpm_constant
+
+    return CrankAngleOnSamples(rpm_constant(RPM, DUR), ps.x_low.size, FS / 4)
+
+
+def test_a_single_flank_rattle_once_per_firing_is_found_by_its_repeatable_shape(rng):
+    """One click per firing, scattering by 4 deg CA (a single-sided rattle, or the impact model's sticking rattle,
+    heard through the stage): once per firing like combustion, but with an impulse's repeatable shape and a free
+    flight's scatter, so the lower band takes it."""
+    x, n = _clicks(rng, 4.0, phases=(0.3,))
+    r = _analyze(x)
+    assert r.impulsiveness["impact_band_Hz"] == list(LOW)
+    assert r.features.multi_impact_fraction < P.LOW_BAND_MIN_MULTI  # precondition: once per firing
+    assert 0.5 * n <= r.features.n_impacts <= n
 
 
 def test_sparse_lower_band_events_do_not_switch_the_band(rng):

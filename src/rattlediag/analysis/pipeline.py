@@ -439,14 +439,24 @@ LOW_BAND_MIN_OCCUPANCY = 0.5
 """... in at least this fraction of the firing periods (:func:`_choose_band`): neutral rattle is impacts in most
 firing periods (shared reference §9), while the real idle recordings here hold 1.5-5.5 abrupt events per second in
 the lower band (antberg clips, 0.06-0.2 of their firing periods) without any rattle."""
+LOW_BAND_MAX_RISE_SPREAD_S = 2e-4
+"""... and only where the events' waveform repeats (:func:`_choose_band`): the robust spread of their rise times
+(:func:`rattlediag.analysis.rattle.rise_time_spread_s`) at most this [s], or else more than one impact per
+firing period (:data:`LOW_BAND_MIN_MULTI`).  In a 1.35 kHz band the time resolution (~1/B, 0.7 ms: 3.5 deg CA at
+800 rpm) cannot time a waveform that is not repeatable: combustion clatter whose bursts are partly fresh noise,
+0.5 deg CA of true jitter, reads 2.4-4.8 deg CA and passes the commanded-train test.  An impact rings the same path
+response every time (its timing can be trusted, and the commanded-train test has judged it); a noise burst does not.
+Measured (tests/test_lower_band.py's cases, two seeds): random-waveform clatter (fresh noise 50-100 % of each burst)
+at 15 dB over the background 0.40-0.69 ms, at 6 dB 0.18-0.27; identical clicks through the stage 0.11-0.17 ms; the
+default rattle at 0 / 3 dB 0.05-0.08 ms (the review, session 9, found the interquartile range to separate the impact
+model's sticking rattle, 0.06-0.11 ms, from such clatter, 0.67-0.80 ms)."""
 LOW_BAND_MIN_MULTI = 0.1
-"""... and with two or more impacts in at least this fraction of the periods that hold one (:func:`_choose_band`):
-one event per firing at one crank angle is what combustion does, and in a 1.35 kHz band the time resolution (~1/B,
-0.7 ms: 3.5 deg CA at 800 rpm) cannot tell a combustion's scatter (0.5-1 deg CA) from a free flight's when the
-waveform is not repeatable (combustion clatter whose bursts are half fresh noise reads 2.6-4.8 deg CA), so the
-lower band is judged only where the impulses come more often than combustion does: both flanks, bounces (the
-default rattle there: 0.21-0.88; clatter once per firing: 0.00-0.02).  A single-sided rattle heard only through a
-stage is not found this way; it stays judged in the impact band."""
+"""... (or) two or more impacts in at least this fraction of the periods that hold one (:func:`_choose_band`): one
+event per firing at one crank angle is what combustion does; both flanks and bounces are not (the default rattle
+there: 0.19-0.28 at +6 dB; random-waveform clatter once per firing: 0.00-0.03)."""
+LOW_BAND_MIN_IMPACT_EDGE_HZ = 900.0
+"""The lower band is judged only when the impact band's lower edge (``analysis.band_low_Hz``) is at least this [Hz]:
+an impact band set to reach lower holds the user's own choice of band."""
 
 
 def _plan(src: SignalSource, channel, pa_per_unit, speed: SpeedSource, acfg) -> _Plan:
@@ -660,13 +670,14 @@ LOW_BAND_BLOCK = 1 << 18
 def _low_band_inputs(ps: _Pass, plan: _Plan, acfg, spectra=None) -> RattleInputs | None:
     """:class:`RattleInputs` of the lower impact band :data:`LOW_BAND_HZ`, filtered from the decimated signal of the
     first pass as :func:`_stream_bands` filters the impact band (prewhitened envelope at the decimated rate, three
-    log-equal sub-bands and their envelopes at a quarter of it); None when the impact band already reaches down
-    there (``analysis.band_low_Hz`` under 1.5 x its lower edge) or the decimated rate leaves no room for it."""
+    log-equal sub-bands and their envelopes at a quarter of it; the band's moments, the sub-bands' mean squares, not
+    their kurtoses); None when the impact band reaches down itself (``analysis.band_low_Hz`` under
+    :data:`LOW_BAND_MIN_IMPACT_EDGE_HZ`) or the decimated rate leaves no room for it."""
     from scipy.signal import butter
 
     fs_low = plan.fs / plan.q
     lo, hi = LOW_BAND_HZ[0], min(LOW_BAND_HZ[1], 0.4 * fs_low)
-    if plan.band[0] <= 1.5 * lo or hi < 2.5 * lo or ps.x_low.size < 64:
+    if plan.band[0] < LOW_BAND_MIN_IMPACT_EDGE_HZ or hi < 2.5 * lo or ps.x_low.size < 64:
         return None
     x = ps.x_low
     order = whiten_order(fs_low, acfg.prewhiten_ms)
@@ -676,15 +687,14 @@ def _low_band_inputs(ps: _Pass, plan: _Plan, acfg, spectra=None) -> RattleInputs
             bg.update(np.asarray(x[a:a + LOW_BAND_BLOCK], dtype=float))
     whitef = StreamFIR(_prewhitener(bg.result(), bg.n, fs_low, (lo, hi), order))
     bandf = StreamFilter(butter(4, [lo, hi], btype="band", fs=fs_low, output="sos"))
-    centre = math.sqrt(lo * hi)
-    highf = StreamFilter(butter(4, [centre, hi], btype="band", fs=fs_low, output="sos"))
     envf = StreamFilter(butter(2, min(400.0, 0.4 * fs_low / 2), fs=fs_low, output="sos"))
     edges = np.geomspace(lo, hi, 4)
     subf = [StreamFilter(butter(3, [edges[i], edges[i + 1]], btype="band", fs=fs_low, output="sos"))
             for i in range(3)]
     q_sub = plan.q_sub // plan.q
     subenvf = [StreamFilter(butter(2, min(200.0, 0.4 * fs_low / q_sub), fs=fs_low, output="sos")) for _ in range(3)]
-    bmom, hmom, submom = Moments(), Moments(), [Moments() for _ in range(3)]
+    bmom = Moments()  # the band's kurtosis is a classifier input; of the sub-bands only their mean squares are kept
+    sub_e = np.zeros(3)
     env_parts = Buffer(x.size + 2)
     sub_parts = [Buffer(x.size // q_sub + 2) for _ in range(3)]
     sub_phase = 0
@@ -692,19 +702,21 @@ def _low_band_inputs(ps: _Pass, plan: _Plan, acfg, spectra=None) -> RattleInputs
         xb = np.asarray(x[a:a + LOW_BAND_BLOCK], dtype=float)
         b = bandf(xb)
         bmom.update(b)
-        hmom.update(highf(xb))
         for k in range(3):
             bk = subf[k](xb)
-            submom[k].update(bk)
+            sub_e[k] += float(np.dot(bk, bk))
             ek = subenvf[k](bk * bk)
             sub_parts[k].append(np.sqrt(np.maximum(ek[sub_phase::q_sub], 0.0)))
         sub_phase = (sub_phase - xb.size) % q_sub
         bw = whitef(b)
         env_parts.append(np.sqrt(np.maximum(envf(bw * bw), 0.0)))
+    sub_ms = sub_e / max(x.size, 1)
+    # the upper half of the band (above its geometric centre, the middle of the second sub-band) from the sub-bands;
+    # the sub-bands' kurtoses are not computed (nan: not known)
     return RattleInputs(env=env_parts.array(), fs_env=fs_low, band_kurtosis=bmom.kurtosis, band_crest=bmom.crest_factor,
-                        band_ms=bmom.mean_square, low_ms=ps.ms_sum["low"] / ps.n, high_ms=hmom.mean_square,
-                        band_hz=(lo, hi), subband_kurtosis=tuple(sm.kurtosis for sm in submom),
-                        subband_ms=tuple(sm.mean_square for sm in submom),
+                        band_ms=bmom.mean_square, low_ms=ps.ms_sum["low"] / ps.n,
+                        high_ms=float(sub_ms[2] + 0.5 * sub_ms[1]), band_hz=(lo, hi),
+                        subband_kurtosis=(math.nan,) * 3, subband_ms=tuple(float(v) for v in sub_ms),
                         subband_env=tuple(sp.array() for sp in sub_parts), fs_subband=fs_low / q_sub, spectra=spectra)
 
 
@@ -803,10 +815,12 @@ def _rattle_stage(ps: _Pass, plan: _Plan, track: RpmTrack, reliable: bool, layou
     if not reliable or speed_free:
         free = speed_free_features(inp, cylinders=layout.cylinders, strokes=layout.strokes)
     band_used = plan.band
-    if reliable and acfg is not None:
+    # the lower band is listened to where the impact band does not hear impacts in most firing periods
+    if reliable and acfg is not None and features.firing_occupancy < LOW_BAND_MIN_OCCUPANCY:
         # the impact band's envelopes have served: freed before the lower band's are made (one hour at 48 kHz: 101 MB)
         del inp
         ps.env, ps.sub_env = np.zeros(0, np.float32), ()
+        release_free_memory()
         low = _low_band_inputs(ps, plan, acfg, spectra)
         if low is not None:
             ml = min(low.env.size, th.size)
@@ -827,8 +841,9 @@ def _choose_band(features: RattleFeatures, low: RattleInputs, th, rpm_env, layou
     """The features of the lower band ``low`` when the record's impulses are there, else None: it finds at least
     :data:`LOW_BAND_MIN_IMPACTS` impacts (:func:`rattlediag.analysis.rattle.impacts` with ``lower_band``: all of
     them judged by the commanded-train test), :data:`LOW_BAND_GAIN` times as many as the impact band, in
-    :data:`LOW_BAND_MIN_OCCUPANCY` of the firing periods, more than one in :data:`LOW_BAND_MIN_MULTI` of those."""
-    from .rattle import impacts
+    :data:`LOW_BAND_MIN_OCCUPANCY` of the firing periods, with a repeatable waveform
+    (:data:`LOW_BAND_MAX_RISE_SPREAD_S`) or more than one per period in :data:`LOW_BAND_MIN_MULTI` of them."""
+    from .rattle import impacts, rise_time_spread_s
 
     fo = layout.cylinders / (layout.strokes / 2.0)
     f_fire = fo * float(np.median(rpm_env)) / 60.0 if np.size(rpm_env) else 1.0
@@ -839,9 +854,11 @@ def _choose_band(features: RattleFeatures, low: RattleInputs, th, rpm_env, layou
     _, counts = np.unique(np.floor(fo * np.asarray(th[pk], dtype=float) / (2 * math.pi)), return_counts=True)
     if counts.size < LOW_BAND_MIN_OCCUPANCY * max(math.floor(n_fire), 1):
         return None
-    if np.mean(counts >= 2) < LOW_BAND_MIN_MULTI:
+    spread = rise_time_spread_s(low.env, pk, low.fs_env)
+    if not spread <= LOW_BAND_MAX_RISE_SPREAD_S and np.mean(counts >= 2) < LOW_BAND_MIN_MULTI:
         return None
-    return rattle_features(low, th, rpm_env, cylinders=layout.cylinders, strokes=layout.strokes, lower_band=True)
+    return rattle_features(low, th, rpm_env, cylinders=layout.cylinders, strokes=layout.strokes, lower_band=True,
+                           impacts_at=pk)
 
 
 def _order_stage(ps: _Pass, plan: _Plan, track: RpmTrack, th, r_low, layout: EngineLayout, *, orders_vk,

@@ -998,6 +998,22 @@ def _firing_cycles_at(pos: np.ndarray, theta_env, fo: float) -> np.ndarray:
     return fo * (th0 + (pos - i0) * (th1 - th0)) / (2 * math.pi)
 
 
+def rise_time_spread_s(env: np.ndarray, pk: np.ndarray, fs_env: float) -> float:
+    """Robust spread (1.4826 x the median absolute deviation: the standard deviation of a normal sample) of the
+    events' rise times [s]: from each onset (:func:`_onset_positions`) to its sub-sample peak
+    (:func:`_peak_positions`).  An impact rings the same path response every time, so its envelope's shape repeats
+    and so does its rise time; a burst of fresh noise does not (docs/physics.md#lower-band).  Not the interquartile
+    range: background noise moves a third of a click's peaks to the envelope's second maximum (rise times of 0.75
+    and 1.3-1.6 ms), which the IQR straddles.  nan for fewer than 5 events."""
+    pk = np.asarray(pk, dtype=int)
+    if pk.size < 5:
+        return math.nan
+    env = np.asarray(env)
+    rise = (_peak_positions(env, pk) - _onset_positions(env, pk, int(ONSET_MAX_S * fs_env))) / fs_env
+    med = float(np.median(rise))
+    return float(1.4826 * np.median(np.abs(rise - med)))
+
+
 ONSET_LEVEL = 0.5
 """Fraction of an event's envelope peak whose crossing on the rising edge is the event's onset
 (:func:`_onset_positions`)."""
@@ -1037,7 +1053,7 @@ def _onset_positions(env: np.ndarray, pk: np.ndarray, max_back: int) -> np.ndarr
 
 def rattle_features(
     inp: RattleInputs, theta_env: np.ndarray, rpm_env: np.ndarray, *, cylinders: int = 4, strokes: int = 4,
-    n_bins: int = 36, lowpass: bool = True, lower_band: bool = False,
+    n_bins: int = 36, lowpass: bool = True, lower_band: bool = False, impacts_at: np.ndarray | None = None,
 ) -> RattleFeatures:
     """Compute the rattle features.
 
@@ -1058,13 +1074,15 @@ def rattle_features(
         Count the low-pass impacts of a shaft/bearing stage (:func:`impacts` with the crank angle ``theta_env``).
     lower_band : bool
         ``inp`` is the lower impact band (:func:`impacts`).
+    impacts_at : ndarray of int, optional
+        The impacts of ``inp`` when already found (:func:`impacts` with the same arguments).
     """
     fo = cylinders / (strokes / 2.0)
     env = np.asarray(inp.env)
     dur = env.size / inp.fs_env
     f_fire = fo * float(np.median(rpm_env)) / 60.0 if np.size(rpm_env) else 1.0
-    pk = impacts(inp, f_fire, theta_env if lowpass else None, cylinders=cylinders, strokes=strokes,
-                 lower_band=lower_band)
+    pk = impacts_at if impacts_at is not None else impacts(
+        inp, f_fire, theta_env if lowpass else None, cylinders=cylinders, strokes=strokes, lower_band=lower_band)
     n_fire = max(float(fo * (theta_env[-1] - theta_env[0]) / (2 * math.pi)), 1e-9) if env.size > 1 else 1e-9
     m = float(np.mean(env, dtype=float)) if env.size else 0.0
     # the firing-order modulation and the impacts' phases are judged per chunk (chunked_locking: a

@@ -56,8 +56,7 @@ def test_the_default_rattle_is_found_in_the_lower_band(default_rattle, seed, mon
     """Over a background falling at 20 dB/decade, at +6 dB in 250-1600 Hz, the default rattle lies under the
     background in the impact band (the stage falls at 40 dB/decade above 450 Hz): the impact band finds a fraction
     of its impacts; the lower band finds them in most of the firing periods (the render has impacts in every one:
-    4.2 per period, bounces included), on both flanks, and never more than there are.  (At 0-3 dB it finds mostly
-    one flank: one impact per firing, which the lower band cannot tell from combustion, :data:`LOW_BAND_MIN_MULTI`.)"""
+    4.2 per period, bounces included), with an impulse's repeatable shape, and never more than there are."""
     snr_low_dB = 6.0
     x, n_true = default_rattle
     bg = _background(x.size, np.random.default_rng(seed))
@@ -68,7 +67,12 @@ def test_the_default_rattle_is_found_in_the_lower_band(default_rattle, seed, mon
     assert r.impulsiveness["impact_band_Hz"] == list(LOW)
     assert r.features.n_impacts <= n_true
     assert r.features.firing_occupancy >= 0.6  # 0.9 (the band is chosen from 0.5)
-    assert r.features.multi_impact_fraction >= P.LOW_BAND_MIN_MULTI
+    from rattlediag.analysis.rattle import impacts, rise_time_spread_s
+
+    ps, plan, acfg = _pass_and_plan(y)
+    low = P._low_band_inputs(ps, plan, acfg)
+    pk = impacts(low, F_FIRE, _crank(ps), lower_band=True)
+    assert rise_time_spread_s(low.env, pk, low.fs_env) < 0.5 * P.LOW_BAND_MAX_RISE_SPREAD_S  # 0.04-0.08 ms
     r0 = _analyze(y, monkeypatch, lower=False)
     assert r0.impulsiveness["impact_band_Hz"] == list(HIGH)
     assert r0.features.n_impacts < 0.5 * r.features.n_impacts  # 49 against 187
@@ -164,9 +168,8 @@ def test_combustion_clatter_once_per_firing_does_not_switch_the_band(coherence, 
     """Clatter whose bursts are fresh noise in part or whole repeats within 0.5 deg CA, but the lower band cannot time
     a waveform that is not repeatable (its peaks and onsets scatter by several deg CA): it passes the commanded-train
     test.  What it does not have is an impact's repeatable shape: its rise times scatter (0.33-0.60 ms against
-    0.04-0.19 ms for clicks and the default rattle, :data:`rattlediag.analysis.pipeline.LOW_BAND_MAX_RISE_SPREAD_S`),
-    and it comes once per firing (:data:`rattlediag.analysis.pipeline.LOW_BAND_MIN_MULTI`); without the shape
-    condition the band would be switched to it."""
+    0.04-0.19 ms for clicks and the default rattle, :data:`rattlediag.analysis.pipeline.LOW_BAND_MAX_RISE_SPREAD_S`);
+    without that condition the band would be switched to it."""
     from rattlediag.analysis.rattle import rise_time_spread_s
 
     x = _clatter(rng, coherence)
@@ -201,7 +204,7 @@ def test_a_single_flank_rattle_once_per_firing_is_found_by_its_repeatable_shape(
     x, n = _clicks(rng, 4.0, phases=(0.3,))
     r = _analyze(x)
     assert r.impulsiveness["impact_band_Hz"] == list(LOW)
-    assert r.features.multi_impact_fraction < P.LOW_BAND_MIN_MULTI  # precondition: once per firing
+    assert r.features.multi_impact_fraction < 0.1  # precondition: once per firing
     assert 0.5 * n <= r.features.n_impacts <= n
 
 

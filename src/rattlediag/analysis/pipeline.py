@@ -439,21 +439,20 @@ LOW_BAND_MIN_OCCUPANCY = 0.5
 """... in at least this fraction of the firing periods (:func:`_choose_band`): neutral rattle is impacts in most
 firing periods (shared reference §9), while the real idle recordings here hold 1.5-5.5 abrupt events per second in
 the lower band (antberg clips, 0.06-0.2 of their firing periods) without any rattle."""
-LOW_BAND_MAX_RISE_SPREAD_S = 2e-4
+LOW_BAND_MAX_RISE_SPREAD_S = 2.5e-4
 """... and only where the events' waveform repeats (:func:`_choose_band`): the robust spread of their rise times
-(:func:`rattlediag.analysis.rattle.rise_time_spread_s`) at most this [s], or else more than one impact per
-firing period (:data:`LOW_BAND_MIN_MULTI`).  In a 1.35 kHz band the time resolution (~1/B, 0.7 ms: 3.5 deg CA at
-800 rpm) cannot time a waveform that is not repeatable: combustion clatter whose bursts are partly fresh noise,
-0.5 deg CA of true jitter, reads 2.4-4.8 deg CA and passes the commanded-train test.  An impact rings the same path
-response every time (its timing can be trusted, and the commanded-train test has judged it); a noise burst does not.
-Measured (tests/test_lower_band.py's cases, two seeds): random-waveform clatter (fresh noise 50-100 % of each burst)
-at 15 dB over the background 0.40-0.69 ms, at 6 dB 0.18-0.27; identical clicks through the stage 0.11-0.17 ms; the
-default rattle at 0 / 3 dB 0.05-0.08 ms (the review, session 9, found the interquartile range to separate the impact
-model's sticking rattle, 0.06-0.11 ms, from such clatter, 0.67-0.80 ms)."""
-LOW_BAND_MIN_MULTI = 0.1
-"""... (or) two or more impacts in at least this fraction of the periods that hold one (:func:`_choose_band`): one
-event per firing at one crank angle is what combustion does; both flanks and bounces are not (the default rattle
-there: 0.19-0.28 at +6 dB; random-waveform clatter once per firing: 0.00-0.03)."""
+(:func:`rattlediag.analysis.rattle.rise_time_spread_s`), taken at its one-sided 95 % upper bound (the spread times
+``1 + 1.645 x 1.1664 / sqrt(n)``: the standard error of a normal sample's MAD), at most this [s].  In a 1.35 kHz band
+the time resolution (~1/B, 0.7 ms: 3.5 deg CA at 800 rpm) cannot time a waveform that is not repeatable: combustion
+clatter whose bursts are partly fresh noise, 0.5 deg CA of true jitter, reads 2.4-4.8 deg CA and passes the
+commanded-train test.  An impact rings the same path response every time (its timing can be trusted, and the
+commanded-train test has judged it); a noise burst does not.  Measured (tests/test_lower_band.py's cases, two seeds):
+random-waveform clatter (fresh noise 50-100 % of each burst) at 15 dB over the background 0.33-0.60 ms, at 6 dB
+0.18-0.27 (where it fails the occupancy); identical clicks through the stage 0.11-0.19 ms; the default rattle at 0 / 3
+dB 0.04-0.08 ms; the second review (session 9) found 0.30-0.67 ms for clatter at 12-18 dB, 0.035-0.122 ms for the
+impact model's rattle (drag 0.02-0.04 N m, 700-850 rpm, 0-6 dB).  A first version also took a record with two or
+more impacts in a tenth of its periods: over a real idle recording, whose own abrupt events (about 5 per second on
+the antberg cars) fall by chance into periods the clatter fills, that reached 0.085-0.127 and let clatter in."""
 LOW_BAND_MIN_IMPACT_EDGE_HZ = 900.0
 """The lower band is judged only when the impact band's lower edge (``analysis.band_low_Hz``) is at least this [Hz]:
 an impact band set to reach lower holds the user's own choice of band."""
@@ -842,7 +841,7 @@ def _choose_band(features: RattleFeatures, low: RattleInputs, th, rpm_env, layou
     :data:`LOW_BAND_MIN_IMPACTS` impacts (:func:`rattlediag.analysis.rattle.impacts` with ``lower_band``: all of
     them judged by the commanded-train test), :data:`LOW_BAND_GAIN` times as many as the impact band, in
     :data:`LOW_BAND_MIN_OCCUPANCY` of the firing periods, with a repeatable waveform
-    (:data:`LOW_BAND_MAX_RISE_SPREAD_S`) or more than one per period in :data:`LOW_BAND_MIN_MULTI` of them."""
+    (:data:`LOW_BAND_MAX_RISE_SPREAD_S`)."""
     from .rattle import impacts, rise_time_spread_s
 
     fo = layout.cylinders / (layout.strokes / 2.0)
@@ -851,11 +850,11 @@ def _choose_band(features: RattleFeatures, low: RattleInputs, th, rpm_env, layou
     if pk.size < LOW_BAND_MIN_IMPACTS or pk.size < LOW_BAND_GAIN * features.n_impacts:
         return None
     n_fire = fo * float(th[th.size - 1] - th[0]) / (2 * math.pi)
-    _, counts = np.unique(np.floor(fo * np.asarray(th[pk], dtype=float) / (2 * math.pi)), return_counts=True)
-    if counts.size < LOW_BAND_MIN_OCCUPANCY * max(math.floor(n_fire), 1):
+    periods = np.unique(np.floor(fo * np.asarray(th[pk], dtype=float) / (2 * math.pi))).size
+    if periods < LOW_BAND_MIN_OCCUPANCY * max(math.floor(n_fire), 1):
         return None
-    spread = rise_time_spread_s(low.env, pk, low.fs_env)
-    if not spread <= LOW_BAND_MAX_RISE_SPREAD_S and np.mean(counts >= 2) < LOW_BAND_MIN_MULTI:
+    spread = rise_time_spread_s(low.env, pk, low.fs_env) * (1.0 + 1.645 * 1.1664 / math.sqrt(pk.size))
+    if not spread <= LOW_BAND_MAX_RISE_SPREAD_S:
         return None
     return rattle_features(low, th, rpm_env, cylinders=layout.cylinders, strokes=layout.strokes, lower_band=True,
                            impacts_at=pk)

@@ -160,6 +160,9 @@ def test_the_background_percentile_keeps_a_rattle_that_fills_the_record(monkeypa
 
     x, _ = _case("rattle", 25.0, 4)
     off = config.replace(config.default(), "analysis.prewhiten_ms", 0.0).analysis
+    # the impact band's prewhitening alone: the lower band (its own prewhitener on the decimated signal,
+    # tests/test_lower_band.py) would take the record where the impact band's fails
+    monkeypatch.setattr(P, "_low_band_inputs", lambda *a, **k: None)
 
     def found(acfg=None):
         return analyze_array(x, FS, speed=SpeedSource(rpm=RPM), with_orders=False, acfg=acfg).features.n_impacts

@@ -453,6 +453,12 @@ dB 0.04-0.08 ms; the second review (session 9) found 0.30-0.67 ms for clatter at
 impact model's rattle (drag 0.02-0.04 N m, 700-850 rpm, 0-6 dB).  A first version also took a record with two or
 more impacts in a tenth of its periods: over a real idle recording, whose own abrupt events (about 5 per second on
 the antberg cars) fall by chance into periods the clatter fills, that reached 0.085-0.127 and let clatter in."""
+LOW_BAND_SKIP_OCCUPANCY = 0.4
+"""The lower band is not listened to where the impact band already finds impacts in this fraction of the firing
+periods or more: twice the most the real idle recordings here give without rattle (0.06-0.2 in the lower band, 0 in
+the impact band), so the record's impulses are heard where the impacts' housing modes are.  It saves the lower
+band's 0.1 s per 2 minutes at 16 kHz on such records (benchmarks/bench_analyze.py: its rattle holds impacts in 0.46
+of the periods in the impact band, 2824 against 1555 in the lower band)."""
 LOW_BAND_MIN_IMPACT_EDGE_HZ = 900.0
 """The lower band is judged only when the impact band's lower edge (``analysis.band_low_Hz``) is at least this [Hz]:
 an impact band set to reach lower holds the user's own choice of band."""
@@ -814,8 +820,8 @@ def _rattle_stage(ps: _Pass, plan: _Plan, track: RpmTrack, reliable: bool, layou
     if not reliable or speed_free:
         free = speed_free_features(inp, cylinders=layout.cylinders, strokes=layout.strokes)
     band_used = plan.band
-    # the lower band is listened to where the impact band does not hear impacts in most firing periods
-    if reliable and acfg is not None and features.firing_occupancy < LOW_BAND_MIN_OCCUPANCY:
+    # the lower band is listened to where the impact band does not already hear impacts in many firing periods
+    if reliable and acfg is not None and features.firing_occupancy < LOW_BAND_SKIP_OCCUPANCY:
         # the impact band's envelopes have served: freed before the lower band's are made (one hour at 48 kHz: 101 MB)
         del inp
         ps.env, ps.sub_env = np.zeros(0, np.float32), ()

@@ -848,16 +848,14 @@ def _choose_band(features: RattleFeatures, low: RattleInputs, th, rpm_env, layou
     them judged by the commanded-train test), :data:`LOW_BAND_GAIN` times as many as the impact band, in
     :data:`LOW_BAND_MIN_OCCUPANCY` of the firing periods, with a repeatable waveform
     (:data:`LOW_BAND_MAX_RISE_SPREAD_S`)."""
-    from .rattle import impacts, rise_time_spread_s
+    from .rattle import firing_period_occupancy, impacts, rise_time_spread_s
 
     fo = layout.cylinders / (layout.strokes / 2.0)
     f_fire = fo * float(np.median(rpm_env)) / 60.0 if np.size(rpm_env) else 1.0
     pk = impacts(low, f_fire, th, cylinders=layout.cylinders, strokes=layout.strokes, lower_band=True)
     if pk.size < LOW_BAND_MIN_IMPACTS or pk.size < LOW_BAND_GAIN * features.n_impacts:
         return None
-    n_fire = fo * float(th[th.size - 1] - th[0]) / (2 * math.pi)
-    periods = np.unique(np.floor(fo * np.asarray(th[pk], dtype=float) / (2 * math.pi))).size
-    if periods < LOW_BAND_MIN_OCCUPANCY * max(math.floor(n_fire), 1):
+    if firing_period_occupancy(th, pk, fo)[2] < LOW_BAND_MIN_OCCUPANCY:
         return None
     spread = rise_time_spread_s(low.env, pk, low.fs_env) * (1.0 + 1.645 * 1.1664 / math.sqrt(pk.size))
     if not spread <= LOW_BAND_MAX_RISE_SPREAD_S:

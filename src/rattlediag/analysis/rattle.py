@@ -998,6 +998,19 @@ def _firing_cycles_at(pos: np.ndarray, theta_env, fo: float) -> np.ndarray:
     return fo * (th0 + (pos - i0) * (th1 - th0)) / (2 * math.pi)
 
 
+def firing_period_occupancy(theta_env, pk: np.ndarray, fo: float) -> tuple[float, np.ndarray, float]:
+    """``(n_fire, counts, occupancy)`` of impacts at envelope samples ``pk``: the firing periods the crank angle
+    ``theta_env`` [rad] spans (at least 1e-9), the impacts in each firing period that holds any (periods counted from
+    the crank angle's zero, ``fo`` the firing order), and the fraction of the whole periods that hold one."""
+    n = int(theta_env.size) if hasattr(theta_env, "size") else len(theta_env)
+    n_fire = max(float(fo * (theta_env[-1] - theta_env[0]) / (2 * math.pi)), 1e-9) if n > 1 else 1e-9
+    pk = np.asarray(pk, dtype=int)
+    idx = np.floor(fo * np.asarray(theta_env[pk], dtype=float) / (2 * math.pi)).astype(int) if pk.size \
+        else np.zeros(0, int)
+    counts = np.unique(idx, return_counts=True)[1]
+    return n_fire, counts, float(counts.size / max(math.floor(n_fire), 1))
+
+
 def rise_time_spread_s(env: np.ndarray, pk: np.ndarray, fs_env: float) -> float:
     """Robust spread (1.4826 x the median absolute deviation: the standard deviation of a normal sample) of the
     events' rise times [s]: from each onset (:func:`_onset_positions`) to its sub-sample peak
@@ -1083,7 +1096,7 @@ def rattle_features(
     f_fire = fo * float(np.median(rpm_env)) / 60.0 if np.size(rpm_env) else 1.0
     pk = impacts_at if impacts_at is not None else impacts(
         inp, f_fire, theta_env if lowpass else None, cylinders=cylinders, strokes=strokes, lower_band=lower_band)
-    n_fire = max(float(fo * (theta_env[-1] - theta_env[0]) / (2 * math.pi)), 1e-9) if env.size > 1 else 1e-9
+    n_fire, counts, occupancy = firing_period_occupancy(theta_env, pk, fo)
     m = float(np.mean(env, dtype=float)) if env.size else 0.0
     # the firing-order modulation and the impacts' phases are judged per chunk (chunked_locking: a
     # tacholess crank angle drifts over a long record)
@@ -1124,9 +1137,6 @@ def rattle_features(
             at = np.maximum(np.maximum(e[i - 1], e[i]), e[i + 1]).astype(float)
             base = float(np.median(_subsample(e)))
             excess.append(20 * math.log10(float(np.median(at)) / base) if base > 0 else 0.0)
-    fire_idx = np.floor(fo * theta_env[pk] / (2 * math.pi)).astype(int) if pk.size else np.zeros(0, int)
-    per, counts = np.unique(fire_idx, return_counts=True)
-    occupancy = float(per.size / max(math.floor(n_fire), 1))
     multi = float(np.mean(counts >= 2)) if counts.size else 0.0
     amp_sd = float(np.std(np.log(np.maximum(env[pk].astype(float), 1e-30)))) if pk.size >= 3 else 0.0
     if pk.size >= 3 and env.size >= 2:  # the impacts' instants as crank angle [firing periods], between samples

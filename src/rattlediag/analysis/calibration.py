@@ -48,22 +48,12 @@ def bin_index(p: float, edges=MODEL_P_EDGES) -> int:
 
 def pool_adjacent_violators(values, weights) -> list:
     """The non-decreasing sequence nearest to ``values`` in weighted least squares (blocks of violators pooled
-    into their weighted mean); each output is a weighted mean of inputs, so it stays within their range."""
-    blocks = [[float(v), float(w), 1] for v, w in zip(values, weights)]
-    i = 0
-    while i < len(blocks) - 1:
-        a, b = blocks[i], blocks[i + 1]
-        if a[0] > b[0] + 1e-12:
-            w = a[1] + b[1]
-            blocks[i] = [(a[0] * a[1] + b[0] * b[1]) / w if w > 0 else 0.5 * (a[0] + b[0]), w, a[2] + b[2]]
-            del blocks[i + 1]
-            i = max(i - 1, 0)
-        else:
-            i += 1
-    out: list = []
-    for v, _, c in blocks:
-        out += [v] * c
-    return out
+    into their weighted mean; :func:`scipy.optimize.isotonic_regression`); each output is a weighted mean of inputs,
+    so it stays within their range."""
+    from scipy.optimize import isotonic_regression
+
+    return [float(v) for v in isotonic_regression([float(v) for v in values],
+                                                  weights=[float(w) for w in weights]).x]
 
 
 def shrunk_bin_rates(k, n, prior: float, pseudo: float = RULE_PSEUDO_CASES) -> list:

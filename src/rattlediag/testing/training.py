@@ -850,12 +850,11 @@ def main(argv=None) -> None:  # pragma: no cover - offline tool
     # the calibrated rules' rates from the training cases (decided with the caps: {}), the model's sharpness from
     # out-of-fold verdicts, then every verdict with them
     capped = _verdicts(feats, rel, m, m_sf, {})
-    rates = rule_rates(y, capped)
-    print("rule rates (training cases):", rates)
+    pooled = rule_rates(y, capped)
+    print("rule rates (training cases):", pooled)
     rates = calibration_table(y, capped, out_of_fold_verdicts(X, y, rel, feats, l2=a.l2))
     print("calibration (training cases):", rates)
-    out = {"train": report(y, _verdicts(feats, rel, m, m_sf, rates)), "rule_rates": rule_rates(y, capped),
-           "calibration": rates}
+    out = {"train": report(y, _verdicts(feats, rel, m, m_sf, rates)), "rule_rates": pooled, "calibration": rates}
     out["test_uncalibrated"] = report(yt, _verdicts(featst, relt, m, m_sf, out["rule_rates"]))
     _print("held-out with the pooled rule rates and the model as fitted (before the calibration)",
            out["test_uncalibrated"])

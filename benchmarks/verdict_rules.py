@@ -3,7 +3,8 @@
 Cases of ``benchmarks/eval_verdict_real.py`` (:func:`make_case`: rattle, ticks, sparse impulses or nothing added to
 excerpts of the real recordings in ``../shared/data/real/``, written as the judge writes them, 16-bit); tuning seeds
 only (never the judge's 910000+).  Each case is analysed once (``analyze_array``); its features are then classified
-twice in the same run: with the rules as shipped, and as before session 9 (the tick rule through one narrow line
+twice in the same run: with the rules as shipped, and as before session 10 (no rule for impulses of some cylinders
+only, ``camshaft_tick``; ``--before session9``: the tick rule through one narrow line
 only, without its branch for a scatter shown below a free flight's at a repeating level, ``timing_scatter_p``; no
 rule for a tick once per engine cycle, ``once_per_cycle_tick``; session 8's comparison, the periodicity rules before
 ``impact_rate_p`` and ``two_per_period_p``, with ``--before session8``).  Per family: detected, and the reasons.  The real files
@@ -100,7 +101,7 @@ def _classify(c):
     return c["verdict"]
 
 
-BEFORE = "session9"
+BEFORE = "session10"
 
 
 def _one_line_tick(f):
@@ -112,11 +113,14 @@ def _one_line_tick(f):
 
 
 def _before(c):
-    """The verdict with the rules as before session 9 (``BEFORE`` "session9": the one-line tick rule only, no
+    """The verdict with the rules as before session 10 (``BEFORE`` "session10": no tick of some cylinders only,
+    ``camshaft_tick``), before session 9 ("session9": the one-line tick rule only, no
     once-per-cycle tick) or before session 8 ("session8": the periodicity tests passed whatever the evidence)."""
     from rattlediag.analysis import rattle as R
 
-    if BEFORE == "session8":
+    if BEFORE == "session10":
+        names, subs = ("camshaft_tick",), ((lambda f: False),)
+    elif BEFORE == "session8":
         names, subs = ("impact_rate_p", "two_per_period_p"), ((lambda f, *a, **k: 0.0), (lambda f: 0.0))
     else:
         names, subs = ("repeating_tick", "once_per_cycle_tick"), (_one_line_tick, (lambda f: False))
@@ -150,7 +154,7 @@ def main(argv=None) -> int:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--families", default=",".join(FAMILIES))
     ap.add_argument("--no-real", action="store_true", help="skip the real files")
-    ap.add_argument("--before", choices=("session9", "session8"), default="session9",
+    ap.add_argument("--before", choices=("session10", "session9", "session8"), default="session10",
                     help="the rules compared against (see the module docstring)")
     a = ap.parse_args(argv)
     global BEFORE

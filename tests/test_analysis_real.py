@@ -107,3 +107,22 @@ def test_antberg_idle_clips_are_not_rattle(cli, real_data, name):
     assert r.exit_code == 0, r.stderr
     rat = r.json()["rattle"]
     assert not rat["detected"] and rat["probability"] < 0.5
+
+
+@pytest.mark.parametrize("name", ["audio_train_1_rec.wav", "audio_test_1_rec.wav"])
+def test_antberg_idle_clips_at_a_phones_8_khz_are_not_rattle(real_data, name):
+    # the same idle clips as a phone records them (8 kHz, 16-bit): the impact band narrows to 1-3.6 kHz, where a few
+    # impulses of some cylinders' combustion stand out (audio_test_1: 11 in 2 s, 10 of them in two cylinders' firing
+    # periods); rattle, driven by every firing, falls in every cylinder's period, so they are no rattle
+    import rattlediag
+    from scipy.signal import resample_poly
+
+    x, fs = read_signal(real_data / "antberg_engine" / name)
+    y = resample_poly(x, 8000, int(fs))
+    y = np.round(np.clip(y, -1.0, 1.0 - 2.0 ** -15) * 32768.0) / 32768.0
+    a = rattlediag.analyze(y, 8000.0).analysis
+    assert a.extra["speed_reliable"] and 740 <= np.median(a.track.rpm) <= 860
+    assert not a.verdict.detected and a.verdict.probability < 0.5, a.verdict
+    f = a.features
+    if f.n_impacts >= 10 and f.firing_occupancy >= 0.1:  # found impulses enough to be judged on the firing
+        assert a.verdict.reason == "tick" and f.cycle_slot_fraction >= 0.85, f

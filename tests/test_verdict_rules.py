@@ -158,14 +158,17 @@ def _timed(u, rpm, dur, cyl=CYL, level_sd=0.08, resonances=4.0, **kw):
     fo = cyl / (STROKES / 2.0)
     u = np.sort(u)
     t = u / (fo * rpm / 60.0)
-    f = _features(t * FO / fo, rpm * fo / FO, dur, periodicity=False)  # the same firing periods on _features' layout
+    f = _features(t, rpm * fo / FO, dur, periodicity=False)  # the same firing periods on _features' layout
     s, n = R.timing_scatter(u)
     cyc = 2 * math.pi * np.mod(u, cyl) / cyl
     lock_c = R.chunked_locking(cyc, R.phase_chunks(t, dur))[0] if u.size else 0.0
     cycles = rpm / 60.0 * dur / (STROKES / 2.0)
+    chunk = R.phase_chunks(t, dur)
+    ref = R.chunked_locking(2 * math.pi * np.mod(u, 1.0), chunk)[2] if u.size else np.zeros(0)
+    share, slot_p = R.cycle_slots(2 * math.pi / fo * u, chunk, ref, fo, STROKES) if u.size else (0.0, 1.0)
     return dataclasses.replace(f, timing_scatter=s, timing_triples=n, cycle_locking=lock_c,
                                impacts_per_cycle=u.size / cycles, log_amplitude_sd=level_sd,
-                               resonances=resonances, **kw)
+                               resonances=resonances, cycle_slot_fraction=share, cycle_slot_p=slot_p, **kw)
 
 
 def test_timing_scatter_p_holds_under_a_free_flight_found_in_part():
@@ -293,3 +296,64 @@ def test_cycle_locking_p_against_the_exact_tails():
             assert p >= exact / 1.3 and (p <= R.UNLOCKED_P or exact > R.UNLOCKED_P / 10), (n, k, p, exact)
         assert R.cycle_locking_p(feats(n, n, 4)) >= 4 * 0.25 ** n
     assert R.cycle_locking_p(feats(10, 10, 1)) == 1.0  # one firing per cycle: nothing to compare
+
+
+def test_cycle_slots_hold_under_rattle_found_in_part():
+    # rattle in every firing period (one or two flanks, 3 % scatter), found in 0.3-60 % of its impacts, on 4- and
+    # 6-cylinder engines, short and long records (several phase chunks): each impact falls in any cylinder's period
+    # with the same chance, so the slot test is significant at UNLOCKED_P at most that often (3 sd over 600 draws)
+    # and the rule claims it no more often; the share alone would claim small samples (3 impacts fill at most
+    # three of four slots: the fullest two hold at least 2/3)
+    rng = np.random.default_rng(21)
+    claimed = significant = by_share = n = 0
+    for _ in range(600):
+        cyl = int(rng.choice([4, 6]))
+        rpm = rng.uniform(600, 1200)
+        periods = int(rng.integers(60, 2400))
+        dur = periods / (cyl / 2.0 * rpm / 60.0)
+        found = math.exp(rng.uniform(math.log(0.003), math.log(0.6)))
+        u = np.concatenate([_train(rng, periods, 1, ph, 0.03, found) for ph in (0.2, 0.7)[:int(rng.integers(1, 3))]])
+        if u.size < 3:
+            continue
+        f = _timed(u, rpm, dur, cyl=cyl)
+        significant += f.cycle_slot_p <= R.UNLOCKED_P
+        by_share += f.cycle_slot_fraction >= R.CAM_TICK_MIN_SHARE
+        claimed += R.camshaft_tick(f)
+        n += 1
+    a = R.UNLOCKED_P
+    bound = a + 3 * math.sqrt(a * (1 - a) / n)
+    assert significant / n <= bound, (significant, n)
+    assert claimed / n <= bound, (claimed, n)
+    assert by_share / n > bound
+
+
+def test_ticks_of_some_cylinders_are_a_tick_and_rattle_favouring_them_is_not():
+    # a valve train or two cylinders' combustion: one impulse at one phase in the periods of two of four cylinders
+    # (adjacent: the cycle's first harmonic reads 0.71; opposite: 0), or three of six, found in 60 % of the cycles,
+    # with a few background impacts at random instants: the cycle tick rule misses them (below its resultant), the
+    # slot rule does not.  Rattle found in part whose detection favours those cylinders three to one (a 20-40 %
+    # stronger impact there) is uneven beyond chance but not a tick
+    rng = np.random.default_rng(22)
+    rpm = 800.0
+    sure = {"coef": [0.0] * len(R.FEATURE_NAMES), "intercept": 5.0, "mu": [0.0] * len(R.FEATURE_NAMES),
+            "sd": [1.0] * len(R.FEATURE_NAMES)}
+    kw = dict(model=sure, speed_reliable=True, estimated_rpm=rpm, rule_rates={})
+    for cyl, ticking in ((4, (0, 1)), (4, (0, 2)), (6, (0, 2, 4)), (6, (0, 1, 2))):
+        periods = 60 * cyl  # 60 engine cycles
+        dur = periods / (cyl / 2.0 * rpm / 60.0)
+        u = np.r_[np.concatenate([_train(rng, periods, cyl, 0.4, 0.02, 0.6, cylinder=c) for c in ticking]),
+                  rng.uniform(0, periods - 1, 3)]
+        f = _timed(u, rpm, dur, cyl=cyl, level_sd=0.3)
+        assert not R.repeating_tick(f) and not R.once_per_cycle_tick(f), (cyl, ticking, f.cycle_locking)
+        assert R.camshaft_tick(f), (cyl, ticking, f.cycle_slot_fraction, f.cycle_slot_p)
+        v = R.classify(f, **kw)
+        assert v.reason == "tick" and not v.detected and any("some cylinders only" in x for x in v.notes)
+        w = np.where(np.isin(np.arange(cyl), ticking), 3.0, 1.0)
+        r = _train(rng, periods, 1, 0.4, 0.03, 1.0)
+        r = r[rng.random(r.size) < 0.6 * w[np.floor(r).astype(int) % cyl] / w.max()]
+        fr = _timed(r, rpm, dur, cyl=cyl, level_sd=0.3)
+        assert fr.cycle_slot_p <= R.UNLOCKED_P and not R.camshaft_tick(fr), (cyl, ticking, fr.cycle_slot_fraction)
+        assert R.classify(fr, **kw).detected
+    # a tick in every cylinder's period is no slot tick (it is the firing's own tick rule's case)
+    u = _train(rng, 240, 1, 0.4, 0.02, 0.6)
+    assert not R.camshaft_tick(_timed(u, rpm, 240 / (2 * rpm / 60.0), level_sd=0.3))

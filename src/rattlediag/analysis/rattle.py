@@ -199,6 +199,13 @@ class RattleFeatures:
         injector, valve or combustion tick at a commanded crank angle by 0.1-0.5 %.
     timing_triples : int
         Triples of impacts that measured ``timing_scatter`` (count).
+    cycle_slot_fraction : float
+        Dimensionless: the share of the impacts in the half of the cycle's firing periods that hold the most of them
+        (:func:`cycle_slots`; the two of a four-cylinder's four, 0.5 for impacts spread evenly over the cylinders'
+        periods, 1 for impulses of two cylinders only: a valve train, one or two cylinders' combustion) [-].
+    cycle_slot_p : float
+        Dimensionless: p-value of the impacts' spread over the cycle's firing periods if each fell in any of them
+        with the same chance (:func:`cycle_slots`: rattle in every firing period, found in part) [-].
     phase_hist_deg : tuple of float
         Bin centres of the firing-cycle phase histogram [deg].
     phase_hist : tuple of int
@@ -241,6 +248,8 @@ class RattleFeatures:
     resonances: float = 0.0
     timing_scatter: float = TIMING_SCATTER_REF  # unmeasured (also what features pickled before it read)
     timing_triples: int = 0
+    cycle_slot_fraction: float = 0.0
+    cycle_slot_p: float = 1.0
 
     def vector(self) -> np.ndarray:
         """The classifier's input, in the order of :data:`FEATURE_NAMES`."""
@@ -667,6 +676,60 @@ def chunked_locking(phases: np.ndarray, chunk: np.ndarray, harmonic: int = 1) ->
         lp = [math.log(max(_rayleigh_p(int(c), float(r)), 1e-300)) for c, r in zip(cnt, r_c) if c >= 2]
         p = float(chi2.sf(-2.0 * sum(lp), 2 * len(lp))) if lp else 1.0
     return lock, p, np.angle(z) / harmonic
+
+
+def cycle_slots(theta: np.ndarray, chunk: np.ndarray, ref: np.ndarray, fo: float, strokes: int) -> tuple[float, float]:
+    """How the impacts share the engine cycle's firing periods ("slots", one per cylinder): the share in the most-hit
+    half of them, and the p-value of the spread if each impact fell in any slot with the same chance.
+
+    Neutral rattle is driven by every firing: found in part, its impacts fall in each cylinder's firing period with
+    the same chance.  Impulses of some cylinders only (a valve train, one or two cylinders' combustion or ignition
+    fault: locked to the camshaft, half orders; docs/physics.md#ticks-found-in-part) fill some slots and leave the others.
+    Chunk by chunk (:func:`chunked_locking`: the crank angle of a tacholess record drifts), the slots are the firing
+    periods of the cycle centred on the chunk's mean firing phase ``ref`` (so that impacts scattering about one crank
+    angle stay in one slot), the ``K // 2`` fullest slots' share is pooled over the chunks, and the chunks' Pearson
+    statistics ``sum (c_j - n_c/K)^2 / (n_c/K)`` are summed against chi-square with ``(K - 1)`` degrees of freedom per
+    chunk with impacts.  The statistic is the Rayleigh ``Z = n R^2`` of the cycle phase's harmonics 1 .. K - 1 summed
+    (on the slot counts), so it also sees the clustering of two or three cylinders that the first harmonic alone
+    (``cycle_locking``) weakens.
+
+    Parameters
+    ----------
+    theta : ndarray
+        Crank angle of the impacts [rad].
+    chunk : ndarray of int
+        Chunk of each impact (:func:`phase_chunks`).
+    ref : ndarray
+        Each chunk's mean firing phase, ``fo * theta`` modulo 2 pi [rad] (:func:`chunked_locking`'s third output).
+    fo : float
+        Firings per revolution [-].
+    strokes : int
+        2 or 4.
+
+    Returns
+    -------
+    (float, float)
+        Share in the fullest half of the slots [-] (0 without impacts), p-value [-] (1 with one slot per cycle or
+        fewer than 3 impacts).
+    """
+    from scipy.stats import chi2
+
+    theta = np.asarray(theta, dtype=float)
+    k = int(round(fo * strokes / 2.0))
+    if theta.size < 3 or k < 2:
+        return (0.0 if theta.size == 0 else 1.0), 1.0
+    fire = 2 * math.pi / fo  # firing interval [rad of crank]
+    shift = np.asarray(ref, dtype=float)[chunk] / fo - 0.5 * fire  # slot edges half a period from the mean phase
+    slot = np.floor(np.mod(theta - shift, k * fire) / fire).astype(int) % k
+    n_c = int(chunk.max()) + 1
+    counts = np.zeros((n_c, k))
+    np.add.at(counts, (chunk, slot), 1.0)
+    n = counts.sum(axis=1)
+    use = n > 0
+    top = np.sort(counts[use], axis=1)[:, ::-1][:, : k // 2].sum()
+    e = n[use, None] / k
+    stat = float(np.sum((counts[use] - e) ** 2 / e))
+    return float(top / theta.size), float(chi2.sf(stat, (k - 1) * int(use.sum())))
 
 
 def _sides(hist: np.ndarray) -> str:
@@ -1145,6 +1208,7 @@ def rattle_features(
         t_scatter, n_triples = timing_scatter(np.zeros(0))
     cyc_len = 2 * math.pi * (strokes / 2.0)  # one engine cycle [rad]
     cyc_lock = chunked_locking(2 * math.pi * np.mod(theta_env[pk], cyc_len) / cyc_len, chunk)[0] if pk.size else 0.0
+    slot_share, slot_p = cycle_slots(theta_env[pk], chunk, ref1, fo, strokes) if pk.size else (0.0, 1.0)
     rpm_med = float(np.median(rpm_env)) if np.size(rpm_env) else 0.0
     f_line, line_prom, fire_prom = envelope_line(env, inp.fs_env, f_fire if rpm_med > 0 else None)
     f_imp, r_imp = impact_periodicity(pk / inp.fs_env)
@@ -1184,6 +1248,8 @@ def rattle_features(
         resonances=float(rings),
         timing_scatter=float(t_scatter),
         timing_triples=int(n_triples),
+        cycle_slot_fraction=slot_share,
+        cycle_slot_p=slot_p,
     )
 
 
@@ -2063,6 +2129,50 @@ def once_per_cycle_tick(feat: RattleFeatures) -> bool:
             and cycle_locking_p(feat) <= UNLOCKED_P)
 
 
+CAM_TICK_MIN_SHARE = 0.85
+"""Impulses of some cylinders only (:func:`camshaft_tick`): at least this share of the impacts in the fullest half of
+the cycle's firing periods (``cycle_slot_fraction``) [-].  Rattle found in part fills the slots alike (0.5 for a
+four-cylinder, less the smaller the sample); 0.85 is a detection favouring two cylinders' periods by 5.7 to 1
+(``(0.85 / 2) / (0.15 / 2)``).  A detector finding impacts of lognormal scatter ``sd`` near its threshold (upper
+tail ``z`` of 1.3-2) favours a cylinder whose impacts are ``g`` times stronger by about ``g^(z / sd)``: 5.7 to 1
+takes 25-60 % stronger impacts in two cylinders' periods at ``sd`` 0.2-0.6, far beyond a healthy engine's 2-5 %
+cylinder-to-cylinder scatter of the indicated work."""
+
+
+def camshaft_tick(feat: RattleFeatures) -> bool:
+    """Impulses of some cylinders only, one per firing period, at the firing's crank angle: a tick, not rattle.
+
+    A valve train ticks locked to the camshaft (half orders), a cylinder's injector, combustion or ignition fault in
+    that cylinder's firing period only (docs/physics.md#not-rattle); rattle is driven by every firing, so found in
+    part its impacts fall in every cylinder's period alike.  :func:`once_per_cycle_tick` sees one cylinder (the first
+    harmonic of the cycle phase); two or three cylinders' ticks weaken that harmonic (two adjacent cylinders of four:
+    resultant 0.71) but fill only some of the slots.  True when at least :data:`CAM_TICK_MIN_SHARE` of the impacts
+    fall in the fullest half of the slots (``cycle_slot_fraction``), the spread is uneven beyond what rattle found
+    in part leaves (``cycle_slot_p`` at most ``UNLOCKED_P``), and the occupied periods hold one event each
+    (:func:`_one_event_per_period`).  Measured: a real idle car at 8 kHz (antberg audio_test_1 resampled) holds 11
+    impulses in 2 s, 10 of them in two cylinders' periods at 86-98 deg and 271-276 deg of the cycle (share 0.91,
+    p = 0.015), which the trained model read as rattle, p 0.89 (docs/physics.md#ticks-found-in-part).
+
+    Parameters
+    ----------
+    feat : RattleFeatures
+        Features from :func:`rattle_features`.
+
+    Returns
+    -------
+    bool
+    """
+    return (feat.cycle_slot_fraction >= CAM_TICK_MIN_SHARE and feat.cycle_slot_p <= UNLOCKED_P
+            and _one_event_per_period(feat))
+
+
+def _cam_tick_note(feat: RattleFeatures) -> str:
+    return (f"impulses of some cylinders only ({feat.n_impacts} impacts, {100 * feat.cycle_slot_fraction:.0f} % of "
+            f"them in half of the cycle's firing periods, p = {feat.cycle_slot_p:.2g} against impacts in every firing "
+            f"period found in part): a valve train or some cylinders' combustion, injection or ignition, not neutral "
+            f"gear rattle (which every firing drives)")
+
+
 def _cycle_tick_note(feat: RattleFeatures) -> str:
     return (f"one impulse per engine cycle ({feat.n_impacts} impacts, {feat.impacts_per_cycle:.2g} per cycle) at one "
             f"crank angle (cycle phase resultant {feat.cycle_locking:.2f}, p = {cycle_locking_p(feat):.2g} against "
@@ -2266,11 +2376,13 @@ def classify(feat: RattleFeatures, *, model: dict | None = None, speed_reliable:
             f"defect frequency), not gear rattle")
     # a tick is judged on impacts locked to the firing only: unlocked ones are "not_locked" already, and a tick note
     # beside "not locked to the firing" would contradict it (a speed error smears the phases, not the scatter)
-    if speed_reliable and locked is True and feat.n_impacts >= 3 and (repeating_tick(feat) or once_per_cycle_tick(feat)):
+    if speed_reliable and locked is True and feat.n_impacts >= 3 and (
+            repeating_tick(feat) or once_per_cycle_tick(feat) or camshaft_tick(feat)):
         prob = min(prob, TICK_PROB_CAP)
         if reason == "model":
             reason = "tick"
-        notes.append(_tick_note(feat) if repeating_tick(feat) else _cycle_tick_note(feat))
+        notes.append(_tick_note(feat) if repeating_tick(feat) else
+                     _cycle_tick_note(feat) if once_per_cycle_tick(feat) else _cam_tick_note(feat))
     if (speed_reliable and estimated_rpm is not None and estimated_rpm > TICK_TRAIN_MIN_RPM and feat.n_impacts >= 3
             and prob > TICK_TRAIN_PROB_CAP and one_impulse_per_period(feat)):
         prob = TICK_TRAIN_PROB_CAP

@@ -216,21 +216,14 @@ def test_sparse_lower_band_events_do_not_switch_the_band(rng):
     assert _analyze(x).impulsiveness["impact_band_Hz"] == list(HIGH)
 
 
-def test_no_lower_band_without_a_crank_angle_or_when_the_band_reaches_down(rng, monkeypatch):
-    """Without a reliable speed nothing judges the lower band's repetition (its events are combustion as often as
+def test_no_lower_band_impact_without_a_period_or_when_the_band_reaches_down(rng):
+    """No lower-band event counts without a period to judge its repetition by (its events are combustion as often as
     rattle); with ``analysis.band_low_Hz`` set under 375 Hz the impact band holds the lower band already."""
     from rattlediag.analysis import rattle as R
-    from rattlediag.analysis.rpm import rpm_constant
     from rattlediag.config import AnalysisConfig
 
     x, n = _clicks(rng, 4.0)
     assert _analyze(x).impulsiveness["impact_band_Hz"] == list(LOW)  # precondition
-    # the same speed, taken as unreliable: the speed-free path, no lower band
-    monkeypatch.setattr(P, "_speed_track", lambda ps, plan, *a, **k: (rpm_constant(RPM, ps.n / plan.fs), False, []))
-    r = analyze_array(x, FS, with_orders=False)
-    monkeypatch.undo()
-    assert not r.extra["speed_reliable"] and r.impulsiveness["impact_band_Hz"] == list(HIGH)
-    # and no lower-band impact is counted without a crank angle
     low = P._low_band_inputs(*_pass_and_plan(x))
     assert R.impacts(low, F_FIRE, None, lower_band=True).size == 0
     r = _analyze(x, acfg=AnalysisConfig(band_low_Hz=300.0))
@@ -271,3 +264,143 @@ def test_render_onto_a_real_idle_recording_round_trip(real_data, name, tmp_path)
     r = analyze_array(y, fs, with_orders=False)
     assert r.impulsiveness["impact_band_Hz"] == list(LOW)
     assert r.verdict.detected
+
+
+# --- without a reliable speed (docs/physics.md#lower-band-without-a-speed) ---------------------------------------------
+
+def _free(y, monkeypatch, fs=FS):
+    """``y`` analysed with its tacholess speed taken as unreliable: the verdict rests on the speed-free evidence."""
+    orig = P._speed_track
+
+    def unreliable(*a, **k):
+        track, _, w = orig(*a, **k)
+        return track, False, w
+
+    monkeypatch.setattr(P, "_speed_track", unreliable)
+    r = analyze_array(y, fs, with_orders=False)
+    monkeypatch.setattr(P, "_speed_track", orig)
+    assert not r.extra["speed_reliable"]
+    doc = r.to_dict()["rattle"]
+    assert doc["evidence"] == "speed_free" and r.verdict.notes[0].startswith("speed unreliable")
+    return r, doc
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_without_a_speed_the_default_rattle_is_found_in_the_lower_band(default_rattle, seed, monkeypatch):
+    """The default rattle at +6 dB over the 20 dB/decade background, without a reliable speed: its lower-band impacts'
+    own period is the render's firing period (800 rpm, the truth the analysis is not given), they fill most of its
+    periods with an impulse's shape, and the verdict rests on them; the impact band alone hears too few (the record
+    would be judged there on a fraction of the impacts)."""
+    x, n_true = default_rattle
+    bg = _background(x.size, np.random.default_rng(seed))
+    y = x + math.sqrt(_ms(LOW, x) / _ms(LOW, bg) / 10 ** 0.6) * bg
+    r, doc = _free(y, monkeypatch)
+    fr, ev = r.extra["speed_free"]
+    assert doc["impact_band_Hz"] == list(LOW) and doc["lower_band"]
+    assert ev.periodic and abs(ev.rate_Hz / F_FIRE - 1.0) < 0.02
+    assert fr.firing_occupancy >= 0.6 and 0 < fr.n_impacts <= n_true
+    assert r.features.n_impacts == fr.n_impacts  # the features beside the verdict are of its band and impacts
+    assert r.verdict.detected
+    monkeypatch.setattr(P, "_low_band_inputs", lambda *a, **k: None)
+    r0, doc0 = _free(y, monkeypatch)
+    assert doc0["impact_band_Hz"] == list(HIGH)
+    assert r0.extra["speed_free"][0].n_impacts < 0.5 * fr.n_impacts
+
+
+def test_without_a_speed_a_single_flank_rattle_is_taken_and_commanded_clicks_set_aside(rng, monkeypatch):
+    """One click per firing through the stage: scattering by 4 deg CA (a loose gear's free flights) it is taken in
+    the lower band on its own period, the firing rate; repeating within 0.5 deg CA (combustion, an injector) the
+    commanded-train test on that period sets all of it aside, as the crank angle would."""
+    x, n = _clicks(rng, 4.0, phases=(0.3,))
+    r, doc = _free(x, monkeypatch)
+    assert doc["impact_band_Hz"] == list(LOW)
+    assert abs(r.extra["speed_free"][1].rate_Hz / F_FIRE - 1.0) < 0.02
+    assert 0.5 * n <= r.extra["speed_free"][0].n_impacts <= n
+    x, n = _clicks(rng, 0.5, phases=(0.3,))
+    assert _free(x, monkeypatch)[1]["impact_band_Hz"] == list(HIGH)
+
+
+def test_a_two_event_commanded_pattern_is_judged_on_its_own_period(rng, monkeypatch):
+    """A pilot and a main injection (clicks at 0.3 and 0.75 of each firing period, 0.5 deg CA) are most periodic at
+    twice the firing rate; read on that half period the two intervals (0.45 and 0.55 of the firing period) mix, and
+    the train looks scattered.  The pattern's own period is where the events repeat with under half the jitter in
+    seconds: there they are commanded.  The same clicks at 4 deg CA are commanded on neither period."""
+    from rattlediag.analysis import rattle as R
+
+    for jitter, commanded in ((0.5, True), (4.0, False)):
+        x, _ = _clicks(rng, jitter)
+        low = P._low_band_inputs(*_pass_and_plan(x))
+        ev = R.lower_band_events(low, F_FIRE)
+        env = np.asarray(low.env)
+        assert R.own_period_commanded(env, ev, F_FIRE, low.fs_env) is commanded
+        assert R.own_period_commanded(env, ev, 2 * F_FIRE, low.fs_env) is commanded
+        if commanded:  # on the half period alone it would pass
+            monkeypatch.setattr(R, "PATTERN_MAX_PERIODS", 1)
+            assert R.own_period_commanded(env, ev, 2 * F_FIRE, low.fs_env) is False
+            monkeypatch.undo()
+
+
+@pytest.mark.parametrize("coherence", [0.0, 0.5])
+def test_without_a_speed_combustion_clatter_is_rejected_by_its_shape(coherence, rng, monkeypatch):
+    """Clatter once per firing whose bursts are fresh noise in part or whole: the lower band cannot time it (it
+    passes the commanded-train test on its own period as on the crank angle), its rise times scatter: the shape,
+    which needs no speed, keeps the record in the impact band; without that condition the band would switch."""
+    x = _clatter(rng, coherence)
+    assert _free(x, monkeypatch)[1]["impact_band_Hz"] == list(HIGH)
+    monkeypatch.setattr(P, "LOW_BAND_MAX_RISE_SPREAD_S", math.inf)
+    assert _free(x, monkeypatch)[1]["impact_band_Hz"] == list(LOW)
+
+
+def test_without_a_speed_sparse_events_do_not_switch_the_band(rng, monkeypatch):
+    """Abrupt events in a quarter of the firing periods (scattering by 4 deg CA, periodic enough to give their own
+    period) are not neutral rattle's impacts in most periods: without a speed too the record stays in the impact
+    band; in most of the periods the same clicks are taken."""
+    x, n = _clicks(rng, 4.0, occupancy=0.25, phases=(0.3,))
+    assert n >= P.LOW_BAND_MIN_IMPACTS
+    assert _free(x, monkeypatch)[1]["impact_band_Hz"] == list(HIGH)
+    monkeypatch.setattr(P, "LOW_BAND_MIN_OCCUPANCY", 0.2)
+    assert _free(x, monkeypatch)[1]["impact_band_Hz"] == list(LOW)
+
+
+@pytest.mark.parametrize("rpm", [700.0, 1000.0])
+def test_without_a_speed_the_renders_engine_noise_is_set_aside(rpm, monkeypatch):
+    """The render's engine noise alone (its once-per-firing 2 deg CA pressure rise rings the lower band): without a
+    reliable speed it is set aside on its own period as with the crank angle, and at 1000 rpm it is the
+    commanded-train test that does it."""
+    from rattlediag import config
+    from rattlediag.analysis import rattle as R
+    from rattlediag.synthesis.engine_noise import EngineNoise, engine_noise_for
+
+    x = EngineNoise(engine_noise_for(config.default(), speed_rpm=rpm), fs=FS, seed=1).block(int(DUR * FS))
+    assert _free(x, monkeypatch)[1]["impact_band_Hz"] == list(HIGH)
+    monkeypatch.setattr(R, "COMMANDED_SCATTER_DEG", -1.0)
+    band = _free(x, monkeypatch)[1]["impact_band_Hz"]
+    assert band == (list(LOW) if rpm == 1000.0 else list(HIGH))
+
+
+@pytest.mark.real_data
+def test_render_onto_the_rigsofrods_idle_without_a_reliable_speed(real_data, tmp_path):
+    """The game's diesel idle has no reliable tacholess speed: the default rattle rendered onto it at 4 dB over its
+    A-weighted level is found in the lower band on the speed-free evidence, at its own period the firing rate of the
+    speed onto rendered it at; the recording alone stays no rattle in the impact band."""
+    from rattlediag.analysis.io import read_signal
+    from rattlediag.jobs.onto import render_onto
+
+    rec = real_data / "rigsofrods_diesel" / "default_diesel_idle.wav"
+    x, fs = read_signal(rec)
+    r = analyze_array(x, fs, with_orders=False)
+    assert not r.extra["speed_reliable"] and not r.verdict.detected
+    assert r.impulsiveness["impact_band_Hz"][0] == 1000.0
+    probe = render_onto(rec, tmp_path / "probe.wav", seed=0)
+    out = tmp_path / "onto.wav"
+    side = render_onto(rec, out, rattle_level_dBA=probe.sidecar["recording_level_dBA"] + 4.0, seed=0).sidecar
+    y, _ = read_signal(out)
+    r = analyze_array(y, fs, with_orders=False)
+    doc = r.to_dict()["rattle"]
+    assert not r.extra["speed_reliable"] and doc["evidence"] == "speed_free"
+    assert doc["impact_band_Hz"] == list(LOW)
+    ev = r.extra["speed_free"][1]
+    f_render = 2.0 * side["rpm"]["median"] / 60.0
+    assert abs(ev.rate_Hz / f_render - 1.0) < 0.03
+    assert r.verdict.detected
+

@@ -820,8 +820,11 @@ def _rattle_stage(ps: _Pass, plan: _Plan, track: RpmTrack, reliable: bool, layou
     if not reliable or speed_free:
         free = speed_free_features(inp, cylinders=layout.cylinders, strokes=layout.strokes)
     band_used = plan.band
-    # the lower band is listened to where the impact band does not already hear impacts in many firing periods
-    if reliable and acfg is not None and features.firing_occupancy < LOW_BAND_SKIP_OCCUPANCY:
+    # the lower band is listened to where the impact band does not already hear impacts in many firing periods (of
+    # the crank angle with a reliable speed; of the impulses' own period for the speed-free evidence)
+    with_speed = reliable and features.firing_occupancy < LOW_BAND_SKIP_OCCUPANCY
+    without = free is not None and free[0].firing_occupancy < LOW_BAND_SKIP_OCCUPANCY
+    if acfg is not None and (with_speed or without):
         # the impact band's envelopes have served: freed before the lower band's are made (one hour at 48 kHz: 101 MB)
         del inp
         ps.env, ps.sub_env = np.zeros(0, np.float32), ()
@@ -830,9 +833,17 @@ def _rattle_stage(ps: _Pass, plan: _Plan, track: RpmTrack, reliable: bool, layou
         if low is not None:
             ml = min(low.env.size, th.size)
             low = dataclasses.replace(low, env=low.env[:ml])
-            f_low = _choose_band(features, low, th[:ml], r_low[0:ml:64], layout)
+            f_low = _choose_band(features, low, th[:ml], r_low[0:ml:64], layout) if with_speed else None
             if f_low is not None:
                 features, band_used = f_low, low.band_hz
+            if without:
+                free_low = _choose_band_speed_free(free, low, layout)
+                if free_low is not None:
+                    free = free_low[:2]
+                    if not reliable:  # the features beside the verdict: of its band, on the impacts it found
+                        features, band_used = rattle_features(
+                            low, th[:ml], r_low[0:ml:64], cylinders=layout.cylinders, strokes=layout.strokes,
+                            lower_band=True, impacts_at=free_low[2]), low.band_hz
             del low
     est = float(np.median(track.rpm)) if track.source == "estimated" and track.rpm.size else None
     if reliable:
@@ -862,6 +873,39 @@ def _choose_band(features: RattleFeatures, low: RattleInputs, th, rpm_env, layou
         return None
     return rattle_features(low, th, rpm_env, cylinders=layout.cylinders, strokes=layout.strokes, lower_band=True,
                            impacts_at=pk)
+
+
+def _choose_band_speed_free(free, low: RattleInputs, layout: EngineLayout):
+    """The speed-free features and evidence of the lower band ``low``, and its impacts, when the record's impulses
+    are there, else None: as :func:`_choose_band` without a crank angle.  The impulses' own period
+    (:func:`rattlediag.analysis.rattle.speed_free_features` with ``lower_band``) takes its place: it must be a
+    significant periodicity (``periodic``) at a rate an idling engine's firing gives (``plausible_engine``), the
+    events that repeat on it as one commanded train are set aside, and the rest must number
+    :data:`LOW_BAND_MIN_IMPACTS`, :data:`LOW_BAND_GAIN` times the impact band's (``free``, its speed-free
+    features), in :data:`LOW_BAND_MIN_OCCUPANCY` of the own periods, with a repeatable waveform
+    (:data:`LOW_BAND_MAX_RISE_SPREAD_S`: the shape needs no speed)."""
+    from .rattle import lower_band_events, rise_time_spread_s
+
+    def shaped(pk):
+        return rise_time_spread_s(low.env, pk, low.fs_env) * (1.0 + 1.645 * 1.1664 / math.sqrt(max(pk.size, 1))) \
+            <= LOW_BAND_MAX_RISE_SPREAD_S
+
+    def enough(n):
+        return n >= LOW_BAND_MIN_IMPACTS and n >= LOW_BAND_GAIN * free[0].n_impacts
+
+    # the gates that need no period first, on all the events the test would judge (the period's search is the cost:
+    # 0.6 s for 2 minutes of 1750 events); then on the impacts that the own period's commanded-train test keeps
+    fo = layout.cylinders / (layout.strokes / 2.0)
+    ev0 = lower_band_events(low, fo * 800.0 / 60.0)
+    if not (enough(ev0.size) and shaped(ev0)):
+        return None
+    f_low, ev, pk = speed_free_features(low, cylinders=layout.cylinders, strokes=layout.strokes, lower_band=True,
+                                        with_impacts=True)
+    if not (ev.periodic and ev.plausible_engine):
+        return None
+    if not enough(f_low.n_impacts) or f_low.firing_occupancy < LOW_BAND_MIN_OCCUPANCY or not shaped(pk):
+        return None
+    return f_low, ev, pk
 
 
 def _order_stage(ps: _Pass, plan: _Plan, track: RpmTrack, th, r_low, layout: EngineLayout, *, orders_vk,

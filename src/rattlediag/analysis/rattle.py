@@ -1272,6 +1272,55 @@ OWN_PERIOD_RANGE_HZ = (5.0, 400.0)
 """Rates searched for the impulses' own periodicity [Hz] (valve trains at idle to bearing defect frequencies)."""
 
 
+FUNDAMENTAL_MIN_RESULTANT_RATIO = 0.5
+"""In the lower band without a speed (:func:`speed_free_features` with ``lower_band``), a sub-multiple of the own rate
+is the train's fundamental when the event times are periodic there with at least this fraction of the rate's phase
+resultant [-]: for a train of one event per period with Gaussian timing jitter the resultant at the k-th harmonic is
+the fundamental's to the power k^2 (the fundamental the more coherent), while at a sub-multiple of a train's true
+rate the events spread over k phases (resultant near 0)."""
+
+
+PATTERN_MAX_PERIODS = 2
+"""Own periods a commanded train's pattern may span without a speed (:func:`own_period_commanded`): two events per
+firing (a pilot and a main injection, 0.3 and 0.75 of the period) are most periodic at twice the firing rate."""
+PATTERN_JITTER_RATIO = 0.5
+"""... taken as the pattern's period when its events repeat there with at most this fraction of the timing jitter
+[s] they show on the own period [-]: independent jitter reads the same jitter in seconds on any multiple of the
+period, a two-event pattern read on half its period mixes its two intervals."""
+
+
+def own_period_commanded(env: np.ndarray, ev: np.ndarray, f_own: float, fs_env: float, cylinders: int = 4,
+                         strokes: int = 4) -> bool:
+    """Whether the events at envelope samples ``ev`` repeat as one commanded train (:func:`commanded_train`) on the
+    period of their own rate ``f_own`` [Hz] read as the firing period, without any engine speed.
+
+    The events' instants (their sub-sample peaks, and their onsets, :func:`_onset_positions`: either repeating
+    suffices, as in :func:`impacts`) are read on the phase of the own period (:func:`own_period_phase`); the second
+    differences of :func:`timing_scatter` are free of the speed.  The pattern's period is the own period, or
+    ``k`` of them (k up to :data:`PATTERN_MAX_PERIODS`) where the events repeat there with under
+    :data:`PATTERN_JITTER_RATIO` of the timing jitter [s] they show on the own period.  The commanded scatter
+    (:data:`COMMANDED_SCATTER_DEG`) is taken on that period as the firing period (720 / cylinders deg CA for a
+    four-stroke): a period read too long (a sub-multiple of the train's rate) finds a train the more commanded."""
+    ev = np.asarray(ev, dtype=int)
+    if ev.size < 3 or not f_own > 0:
+        return False
+    env = np.asarray(env)
+    n = env.size
+    fo = cylinders / (strokes / 2.0)
+    t = ev / fs_env
+    for pos in (_peak_positions(env, ev), _onset_positions(env, ev, int(ONSET_MAX_S * fs_env))):
+        u_k, jit = [], []
+        for k in range(1, PATTERN_MAX_PERIODS + 1):
+            u = _firing_cycles_at(pos, own_period_phase(t, f_own / k, n, fs_env), 1.0)
+            s, tri = timing_scatter(u)
+            u_k.append(u)
+            jit.append(s * k / f_own if tri >= COMMANDED_MIN_TRIPLES else math.inf)
+        k = next((k for k in range(2, PATTERN_MAX_PERIODS + 1) if jit[k - 1] <= PATTERN_JITTER_RATIO * jit[0]), 1)
+        if commanded_train(u_k[k - 1], cylinders, 360.0 / fo):
+            return True
+    return False
+
+
 @dataclass(frozen=True)
 class SpeedFreeEvidence:
     """What the impulse train says about itself, without any engine speed.
@@ -1508,8 +1557,20 @@ def _refine_rate(f0: float, fg: np.ndarray, rg: np.ndarray, rel: float = 0.03) -
     return float(fg[k[np.argmax(rg[k])]]) if k.size else float(f0)
 
 
+def lower_band_events(inp: RattleInputs, f_fire: float) -> np.ndarray:
+    """The events of the lower impact band (docs/physics.md#lower-band) that :func:`impacts` judges by the
+    commanded-train test (``lower_band``): abrupt, ringing all three sub-bands or of a stage's low-pass profile,
+    before that test (envelope sample indices).  Without a speed their own periodicity gives the period the test
+    is run on (:func:`speed_free_features` with ``lower_band``)."""
+    events, raw, abrupt = _impact_stages(inp, f_fire)
+    if raw is None:
+        return events[:0]
+    ring = abrupt & ringing_subbands(np.minimum(raw, EXCESS_CAP_DB))
+    return events[ring | (abrupt & ~ring & lowpass_profile(raw))]
+
+
 def speed_free_features(inp: RattleInputs, *, cylinders: int = 4, strokes: int = 4,
-                        n_bins: int = 36) -> tuple[RattleFeatures, SpeedFreeEvidence]:
+                        n_bins: int = 36, lower_band: bool = False, with_impacts: bool = False):
     """Rattle features on the impulse train's own period, and the evidence it gives (no engine speed).
 
     Impacts are detected with the refractory time of a nominal 800 rpm idle, their own dominant
@@ -1527,17 +1588,29 @@ def speed_free_features(inp: RattleInputs, *, cylinders: int = 4, strokes: int =
         Engine layout (given, from a config, or assumed), used only to express the period as a speed.
     n_bins : int
         Bins of the phase histogram.
+    lower_band : bool
+        ``inp`` is the lower impact band (docs/physics.md#lower-band): the own periodicity is read from all its
+        events (:func:`lower_band_events`), and the impacts are those that do not repeat as one commanded train on
+        that period (:func:`impacts` with the own period's phase in place of the crank angle: the test reads
+        second differences of the instants, free of any speed; its 1 deg CA is taken on the own period read as the
+        firing period, so a period read too long, a sub-multiple of the train's, finds the train more commanded,
+        not less); none without a periodicity.
+
+    with_impacts : bool
+        Also return the impacts' envelope sample indices.
 
     Returns
     -------
     features : RattleFeatures
         Features on the own period (``firing_*`` and ``phase_*`` refer to it).
     evidence : SpeedFreeEvidence
+    impacts : ndarray of int
+        Only with ``with_impacts``.
     """
     fo = cylinders / (strokes / 2.0)
     env = np.asarray(inp.env)
     n = env.size
-    pk0 = impacts(inp, fo * 800.0 / 60.0)
+    pk0 = lower_band_events(inp, fo * 800.0 / 60.0) if lower_band else impacts(inp, fo * 800.0 / 60.0)
     f_self, r_self, fg, rg = impact_periodicity(pk0 / inp.fs_env, f_min=OWN_PERIOD_RANGE_HZ[0],
                                                 f_max=min(OWN_PERIOD_RANGE_HZ[1], 0.45 * inp.fs_env), curve=True)
     t0 = pk0 / inp.fs_env
@@ -1561,13 +1634,34 @@ def speed_free_features(inp: RattleInputs, *, cylinders: int = 4, strokes: int =
                 f_self = float(hit[0])
                 r_self = float(np.interp(f_self, fg, rg))
                 break
+        if lower_band:
+            # the train's fundamental: the lowest sub-multiple of that rate at which the event times themselves are
+            # as periodic (an envelope line at a harmonic of a once-per-firing train is as periodic in the times as
+            # the train's own rate, which a timing jitter makes the more coherent of the two; the commanded-train
+            # test and the occupancy need its period): significantly, with at least
+            # :data:`FUNDAMENTAL_MIN_RESULTANT_RATIO` of the rate's resultant
+            r_at = float(np.interp(f_self, fg, rg))
+            subs = [_refine_rate(f_self / k, fg, rg) for k in range(OWN_PERIOD_MAX_SUBMULTIPLE, 1, -1)
+                    if f_self / k >= lo_f]
+            hit = [c for c in subs if periodicity_p(t0, c) * len(subs) <= UNLOCKED_P
+                   and np.interp(c, fg, rg) >= FUNDAMENTAL_MIN_RESULTANT_RATIO * r_at]
+            if hit:
+                f_self = float(hit[0])
+                r_self = float(np.interp(f_self, fg, rg))
     f_use = f_self if f_self > 0 else fo * 800.0 / 60.0
     psi = own_period_phase(pk0 / inp.fs_env, f_use, n, inp.fs_env)
     rpm = np.full(max(1, n // 64), 60.0 * f_use / fo)
     # the low-pass impacts are judged on the own period only when the three-band impacts gave one (a nominal 800 rpm
     # phase cannot tell a commanded train from a scattered one)
+    if lower_band:  # every event judged, on the own period (none without one), found as impacts() finds them
+        pk = lower_band_events(inp, fo * float(np.median(rpm)) / 60.0) if f_self > 0 else pk0[:0]
+        if own_period_commanded(env, pk, f_self, inp.fs_env, cylinders, strokes):
+            pk = pk[:0]
+    else:
+        pk = impacts(inp, fo * float(np.median(rpm)) / 60.0, psi / fo if f_self > 0 else None, cylinders=cylinders,
+                     strokes=strokes)
     feat = rattle_features(inp, psi / fo, rpm, cylinders=cylinders, strokes=strokes, n_bins=n_bins,
-                           lowpass=f_self > 0)
+                           lowpass=f_self > 0, lower_band=lower_band, impacts_at=pk)
     dur = n / inp.fs_env
     span = min(dur, 4.0)  # impact_periodicity's chunk: independent rates are 1/span apart
     n_search = max(1.0, (min(OWN_PERIOD_RANGE_HZ[1], 0.45 * inp.fs_env) - OWN_PERIOD_RANGE_HZ[0]) * span)
@@ -1597,7 +1691,7 @@ def speed_free_features(inp: RattleInputs, *, cylinders: int = 4, strokes: int =
                            plausible_engine=plaus, envelope_line_Hz=float(f_line), non_harmonic_Hz=f_nh,
                            non_harmonic_periodicity=r_nh,
                            non_harmonic=bool(p_nh <= UNLOCKED_P and r_nh >= LOCK_MIN_RESULTANT))
-    return feat, ev
+    return (feat, ev, pk) if with_impacts else (feat, ev)
 
 
 def _model() -> dict:

@@ -93,3 +93,56 @@ def test_distance_transform_viterbi_is_the_banded_scan():
         s = (g.standard_normal((n, m)) * g.uniform(0.01, 1.0)).astype(np.float32)
         step, pen = int(g.integers(1, 120)), float(10 ** g.uniform(-5, -1))
         assert np.array_equal(viterbi_path(s, step, pen), viterbi_path_dt(s, step, pen))
+
+
+def _drift_dp(score, max_step, pen, drift):
+    # oracle: the plain dynamic programme over the real states only, a move of d states from frame i to
+    # i + 1 costing pen * (d - D_i)**2 (|d - D_i| <= max_step), D_i the whole-state increments of the
+    # rounded cumulative drift
+    n, m = score.shape
+    S = np.round(np.concatenate([[0.0], np.cumsum(drift)])).astype(int)
+    acc = score[0].astype(float)
+    back = np.zeros((n, m), int)
+    for i in range(1, n):
+        dd = np.arange(m)[:, None] - np.arange(m)[None, :] - (S[i] - S[i - 1])  # [to, from]
+        cand = acc[None, :] - pen * dd.astype(float) ** 2
+        cand[np.abs(dd) > max_step] = -np.inf
+        back[i] = np.argmax(cand, axis=1)
+        acc = cand[np.arange(m), back[i]] + score[i]
+    path = np.empty(n, int)
+    path[-1] = int(np.argmax(acc))
+    for i in range(n - 1, 0, -1):
+        path[i - 1] = back[i, path[i]]
+    return path
+
+
+def test_drift_centred_viterbi_is_the_dynamic_programme_centred_on_the_drift():
+    # the step cost of the speed track is centred on the measured line drift (speed._viterbi_drift, done by
+    # shifting rows); it must be the plain DP with the cost centred there, on random scores and drifts
+    from rattlediag.analysis.speed import _viterbi_drift
+
+    g = np.random.default_rng(7)
+    for _ in range(30):
+        n, m = int(g.integers(2, 40)), int(g.integers(5, 120))
+        s = (g.standard_normal((n, m)) * g.uniform(0.05, 1.0)).astype(np.float32)
+        step, pen = int(g.integers(2, 20)), float(10 ** g.uniform(-4, -1))
+        drift = g.uniform(-1, 1) * g.uniform(0, 6) + g.standard_normal(n - 1)
+        assert np.array_equal(_viterbi_drift(s, step, pen, drift), _drift_dp(s, step, pen, drift))
+
+
+def test_a_path_that_moves_with_the_lines_is_not_charged_for_it():
+    # physics: a speed change moves every order line, hence every hypothesis, by the same factor, so the
+    # track's continuity is measured against that drift.  A ridge following a 30 %/s ramp (the truth) and a
+    # flat ridge 0.1 lower: centred on a constant speed the flat one wins (the ramp pays ~0.15 per frame),
+    # centred on the drift the ramp is free and wins
+    from rattlediag.analysis.speed import PENALTY_PER_PERCENT, _viterbi, _viterbi_drift
+
+    grid, hop, n, m = 0.003, 0.2, 10, 600
+    steps = 0.3 * hop / np.log1p(grid)  # 30 %/s in grid states per frame
+    pen = PENALTY_PER_PERCENT * (np.log1p(grid) / np.log(1.01)) ** 2 * (0.1 / hop)
+    s = np.zeros((n, m), np.float32)
+    ramp = np.round(100 + steps * np.arange(n)).astype(int)
+    s[np.arange(n), ramp] = 1.0
+    s[:, 50] = 1.1
+    assert np.all(_viterbi(s, 60, pen) == 50)
+    assert np.array_equal(_viterbi_drift(s, 60, pen, np.full(n - 1, steps)), ramp)

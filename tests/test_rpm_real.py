@@ -101,3 +101,24 @@ def test_idle_clip_through_a_phone_band_reads_the_idle(real_data, name, high_pas
     tr = _est(y, 16000.0)
     assert 740 <= np.median(tr.rpm) <= 860
     assert tr.reliable
+
+
+@pytest.fixture(scope="module")
+def domain(load_script):
+    return load_script("benchmarks/rpm_domain.py")
+
+
+@pytest.mark.parametrize("transform", ["rs8k", "rs16k", "hp200", "agc", "snr20"])
+def test_fast_ramp_through_a_phone_domain_reads_its_order_lines(real_data, calib, domain, transform):
+    # antberg audio_test_49 ramps at 30-45 %/s and curves (about 2950 -> 3750 -> 3250 rpm in 2 s).  Through
+    # a phone's domain (8 or 16 kHz, a 200 Hz high-pass, an automatic gain's +-6 dB, 20 dB SNR) the speed
+    # still follows its order lines (read at 48 kHz): the track's continuity is centred on the measured line
+    # drift.  Centred on a constant speed a flat path through the smeared 1 s frames won (779 rpm, 0.24x,
+    # "reliable") or a path falling while the lines rise (3690 rpm at the start)
+    x, fs = read_signal(real_data / "antberg_engine" / "audio_test_49_rec.wav")
+    t, r = calib.order_line_speed(x, fs)
+    y, f2 = domain.transform(x, fs, transform, seed=1)
+    tr = _est(y, f2)
+    err = np.abs(tr.rpm / np.interp(tr.times_s, t, r) - 1)
+    assert np.median(err) <= 0.05, (np.median(tr.rpm), err)
+    assert np.all(err < 0.3)

@@ -74,7 +74,11 @@ speed ``h`` of a log-spaced grid (0.3 % steps) inside the search range:
    curve within a second, their lines smear over a 1 s frame whatever the de-chirp.
 
 5. **Continuity**: a Viterbi pass over frames (banded numba kernel; a 1 % step per
-   0.1 s costs 0.01, quadratic; at most ``3 * max_rate_per_s`` per s).  Where the first
+   0.1 s *away from the measured line drift* of step 4 costs 0.01, quadratic; at most
+   ``3 * max_rate_per_s`` per s off it; :func:`_viterbi_drift`).  Every order line, hence every
+   hypothesis, moves with that drift, so a track that follows the lines is not charged for it;
+   centred on a constant speed, a 30 %/s ramp paid ~0.15 per frame and a flat path through the
+   smeared lines of a curving ramp won (antberg audio_test_49 at 16 kHz: 779 rpm for ~3200).  Where the first
    path changes by more than 2 %/s, the frames are resampled along its *relative* speed
    ramp (the same for every hypothesis, so sub-harmonic paths are corrected too) and
    scored and decoded again: the lines of a run-up stop smearing.  Then each frame is
@@ -177,6 +181,8 @@ ENV_DOM_FRACTIONS = tuple(sorted({j / m for m in range(2, 9) for j in range(1, m
 of the envelope that stands ``ENV_DOM_LINE_DB`` out is compared with the strongest envelope peak at the fractions
 ``j/m`` (m = 2..8) of the step below it; a hypothesis whose firing lines are weaker than the lines between them
 loses ``ENV_DOM_GAIN * clip(dB, -ENV_DOM_CAP_DB, 0) / 10`` envelope units (docs/physics.md#comb)."""
+DRIFT_CENTRED = True
+"""Viterbi step cost centred on the measured relative rate of the lines (:func:`_viterbi_drift`)."""
 SPEC_MIN_IN_RANGE = None
 DECHIRP_MIN_RATE = 0.02  # 2 %/s
 HOP_S = 0.2  # frame hop [s] up to LONG_SIGNAL_S
@@ -864,6 +870,30 @@ def _viterbi(score: np.ndarray, max_step: int, penalty: float) -> np.ndarray:
     return viterbi_path_dt(np.ascontiguousarray(score, dtype=np.float32), int(max_step), float(penalty))
 
 
+def _viterbi_drift(score: np.ndarray, max_step: int, penalty: float, drift_steps: np.ndarray | None) -> np.ndarray:
+    """:func:`_viterbi` whose step cost is centred on the measured drift, not on a constant speed.
+
+    ``drift_steps[i]`` (grid steps, length ``n - 1``) is the move from frame ``i`` to ``i + 1`` that the
+    hypothesis-free relative rate (:func:`relative_rate`) measures: every order line, hence every
+    hypothesis, moves by that factor.  A move of ``d`` states then costs ``penalty * (d - drift)**2``
+    (the cumulative drift rounded to whole states, at most half a grid step off).  Done by shifting each
+    frame's row by its cumulative drift, decoding with the plain kernel and shifting the path back."""
+    n, m = score.shape
+    if drift_steps is None or n < 2:
+        return _viterbi(score, max_step, penalty)
+    S = np.round(np.concatenate([[0.0], np.cumsum(np.asarray(drift_steps, dtype=float))])).astype(np.int64)
+    if not np.any(S):
+        return _viterbi(score, max_step, penalty)
+    off = S.max() - S  # frame i's state j sits at column off[i] + j
+    width = m + int(S.max() - S.min())
+    low = np.float32(np.min(score) - 1e3)  # never entered while any real state is in reach
+    W = np.full((n, width), low, dtype=np.float32)
+    cols = off[:, None] + np.arange(m)[None, :]
+    W[np.arange(n)[:, None], cols] = score
+    p = _viterbi(W, max_step, penalty) - off
+    return np.clip(p, 0, m - 1)
+
+
 def _calibrated(margin: np.ndarray, spec: np.ndarray, env: np.ndarray, explained: np.ndarray) -> np.ndarray:
     """P(frame within 5 %) from the margin, the spectral and envelope evidence and the explained
     line share along the path."""
@@ -991,6 +1021,7 @@ def estimate_speed(
     def run(held, g0):
         # the prepared signals are handed over in a list and dropped here once refined (1 h: ~45 MB)
         kept = held.pop()
+        kept_times = kept["times"]
         g0 = np.where(np.abs(g0) > DECHIRP_MIN_RATE, g0, 0.0)
         times, spec, env = frame_scores(None, fs, cylinders=cylinders, strokes=strokes, cand_rpm=cand,
                                         max_order=max_order, keep=kept, prepared=kept,
@@ -1003,8 +1034,18 @@ def estimate_speed(
         # (per 0.1 s of hop: the cost of a steady ramp does not depend on the hop)
         penalty = PENALTY_PER_PERCENT * (math.log1p(grid_step) / math.log(1.01)) ** 2 * (0.1 / hop_eff)
 
+        # the step cost is centred on the measured line drift (every order, every hypothesis, moves with it):
+        # centred on a constant speed it charged a ramp's true path ~0.15 per frame at 30 %/s, and a flat path
+        # through the smeared lines of a fast ramp won (antberg audio_test_49 at 16 kHz: 779 rpm for ~3200)
+        drift = None
+        if DRIFT_CENTRED and times.size > 1:
+            gm = np.interp(times, kept_times, g0)
+            drift = 0.5 * (gm[1:] + gm[:-1]) * np.diff(times) / math.log1p(grid_step)
+
         def best_path(total):
-            return _viterbi(total, 3 * step_per_frame, penalty) if total.shape[0] > 1 else np.argmax(total, axis=1)
+            if total.shape[0] <= 1:
+                return np.argmax(total, axis=1)
+            return _viterbi_drift(total, 3 * step_per_frame, penalty, drift)
 
         total = spec + np.float32(ENV_GAIN) * env + prior
         path = best_path(total)

@@ -302,10 +302,12 @@ def test_cycle_slots_hold_under_rattle_found_in_part():
     # rattle in every firing period (one or two flanks, 3 % scatter), found in 0.3-60 % of its impacts, on 4- and
     # 6-cylinder engines, short and long records (several phase chunks): each impact falls in any cylinder's period
     # with the same chance, so the slot test is significant at UNLOCKED_P at most that often (3 sd over 600 draws)
-    # and the rule claims it no more often; the share alone would claim small samples (3 impacts fill at most
-    # three of four slots: the fullest two hold at least 2/3)
+    # and the rule claims it no more often; the share, read from the unevenness beyond chance, is not fooled by
+    # small samples either (the fullest two slots' own count would be: 3 impacts fill at most three of four slots;
+    # see the two-minute case of the next test), and it is 1/2 in most draws
     rng = np.random.default_rng(21)
     claimed = significant = by_share = n = 0
+    shares = []
     for _ in range(600):
         cyl = int(rng.choice([4, 6]))
         rpm = rng.uniform(600, 1200)
@@ -318,13 +320,15 @@ def test_cycle_slots_hold_under_rattle_found_in_part():
         f = _timed(u, rpm, dur, cyl=cyl)
         significant += f.cycle_slot_p <= R.UNLOCKED_P
         by_share += f.cycle_slot_fraction >= R.CAM_TICK_MIN_SHARE
+        shares.append(f.cycle_slot_fraction)
         claimed += R.camshaft_tick(f)
         n += 1
     a = R.UNLOCKED_P
     bound = a + 3 * math.sqrt(a * (1 - a) / n)
     assert significant / n <= bound, (significant, n)
     assert claimed / n <= bound, (claimed, n)
-    assert by_share / n > bound
+    assert by_share / n <= bound, (by_share, n)
+    assert np.median(shares) == 0.5  # no unevenness beyond chance in most draws (the median of chi-square(d) < d)
 
 
 def test_ticks_of_some_cylinders_are_a_tick_and_rattle_favouring_them_is_not():
@@ -354,6 +358,15 @@ def test_ticks_of_some_cylinders_are_a_tick_and_rattle_favouring_them_is_not():
         fr = _timed(r, rpm, dur, cyl=cyl, level_sd=0.3)
         assert fr.cycle_slot_p <= R.UNLOCKED_P and not R.camshaft_tick(fr), (cyl, ticking, fr.cycle_slot_fraction)
         assert R.classify(fr, **kw).detected
+    # two minutes of rattle found in 5-10 % of its impacts (about 8 per 4 s chunk), favouring two of four cylinders three
+    # to one: the fullest slots of each small chunk hold most of its impacts by chance, the share beyond chance does
+    # not read it as a tick
+    for seed in range(5):
+        r = _train(np.random.default_rng(40 + seed), 3200, 1, 0.4, 0.03, 1.0)
+        w = np.where(np.isin(np.arange(4), (0, 1)), 3.0, 1.0)
+        r = r[np.random.default_rng(50 + seed).random(r.size) < 0.1 * w[np.floor(r).astype(int) % 4] / w.max()]
+        fr = _timed(r, rpm, 3200 / (2 * rpm / 60.0), level_sd=0.3)
+        assert fr.cycle_slot_fraction < R.CAM_TICK_MIN_SHARE and not R.camshaft_tick(fr), (seed, fr.cycle_slot_fraction)
     # a tick in every cylinder's period is no slot tick (it is the firing's own tick rule's case)
     u = _train(rng, 240, 1, 0.4, 0.02, 0.6)
     assert not R.camshaft_tick(_timed(u, rpm, 240 / (2 * rpm / 60.0), level_sd=0.3))

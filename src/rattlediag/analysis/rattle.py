@@ -687,9 +687,14 @@ def cycle_slots(theta: np.ndarray, chunk: np.ndarray, ref: np.ndarray, fo: float
     fault: locked to the camshaft, half orders; docs/physics.md#ticks-found-in-part) fill some slots and leave the others.
     Chunk by chunk (:func:`chunked_locking`: the crank angle of a tacholess record drifts), the slots are the firing
     periods of the cycle centred on the chunk's mean firing phase ``ref`` (so that impacts scattering about one crank
-    angle stay in one slot), the ``K // 2`` fullest slots' share is pooled over the chunks, and the chunks' Pearson
-    statistics ``sum (c_j - n_c/K)^2 / (n_c/K)`` are summed against chi-square with ``(K - 1)`` degrees of freedom per
-    chunk with impacts.  The statistic is the Rayleigh ``Z = n R^2`` of the cycle phase's harmonics 1 .. K - 1 summed
+    angle stay in one slot), and the chunks' Pearson statistics ``X = sum (c_j - n_c/K)^2 / (n_c/K)`` are summed
+    against chi-square with ``(K - 1)`` degrees of freedom per chunk with impacts (``d`` in all).  The share is read
+    from the unevenness beyond chance, ``V^2 = max(0, X - d) / (n (K - 1))`` (the expectation of ``X`` is ``d`` under
+    the null at any count, so a small sample does not read as uneven, as the fullest slots' own count would: two
+    impacts always fill at most two slots): the impacts spread evenly over ``m = K // 2`` slots with share ``s``, the
+    rest evenly over the others, give ``V^2 = (K s - m)^2 / ((K - 1) m (K - m))``, so ``s = (m + sqrt(V^2 (K - 1) m
+    (K - m))) / K``: 1/2 for rattle, 1 for ticks of half the cylinders, 0.75 for a detection favouring two of four
+    cylinders three to one.  The statistic is the Rayleigh ``Z = n R^2`` of the cycle phase's harmonics 1 .. K - 1 summed
     (on the slot counts), so it also sees the clustering of two or three cylinders that the first harmonic alone
     (``cycle_locking``) weakens.
 
@@ -709,15 +714,15 @@ def cycle_slots(theta: np.ndarray, chunk: np.ndarray, ref: np.ndarray, fo: float
     Returns
     -------
     (float, float)
-        Share in the fullest half of the slots [-] (0 without impacts), p-value [-] (1 with one slot per cycle or
-        fewer than 3 impacts).
+        Share in the fullest half of the slots, beyond chance [-] (0 without impacts), p-value [-] (1 with one slot
+        per cycle or fewer than 3 impacts).
     """
     from scipy.stats import chi2
 
     theta = np.asarray(theta, dtype=float)
     k = int(round(fo * strokes / 2.0))
     if theta.size < 3 or k < 2:
-        return (0.0 if theta.size == 0 else 1.0), 1.0
+        return (0.0 if theta.size == 0 else (k // 2) / k if k >= 2 else 1.0), 1.0
     fire = 2 * math.pi / fo  # firing interval [rad of crank]
     shift = np.asarray(ref, dtype=float)[chunk] / fo - 0.5 * fire  # slot edges half a period from the mean phase
     slot = np.floor(np.mod(theta - shift, k * fire) / fire).astype(int) % k
@@ -726,10 +731,15 @@ def cycle_slots(theta: np.ndarray, chunk: np.ndarray, ref: np.ndarray, fo: float
     np.add.at(counts, (chunk, slot), 1.0)
     n = counts.sum(axis=1)
     use = n > 0
-    top = np.sort(counts[use], axis=1)[:, ::-1][:, : k // 2].sum()
     e = n[use, None] / k
     stat = float(np.sum((counts[use] - e) ** 2 / e))
-    return float(top / theta.size), float(chi2.sf(stat, (k - 1) * int(use.sum())))
+    dof = (k - 1) * int(use.sum())
+    # the unevenness beyond chance (Pearson's statistic has the expectation dof under the null at any count), read as
+    # the share of impacts spread evenly over the fullest half of the slots that would show it
+    v2 = max(0.0, stat - dof) / (theta.size * (k - 1))
+    m = k // 2
+    share = (m + math.sqrt(v2 * (k - 1) * m * (k - m))) / k
+    return float(min(share, 1.0)), float(chi2.sf(stat, dof))
 
 
 def _sides(hist: np.ndarray) -> str:
@@ -2225,8 +2235,9 @@ def once_per_cycle_tick(feat: RattleFeatures) -> bool:
 
 CAM_TICK_MIN_SHARE = 0.85
 """Impulses of some cylinders only (:func:`camshaft_tick`): at least this share of the impacts in the fullest half of
-the cycle's firing periods (``cycle_slot_fraction``) [-].  Rattle found in part fills the slots alike (0.5 for a
-four-cylinder, less the smaller the sample); 0.85 is a detection favouring two cylinders' periods by 5.7 to 1
+the cycle's firing periods, read from their unevenness beyond chance (``cycle_slot_fraction``, :func:`cycle_slots`)
+[-].  Rattle found in part fills the slots alike (0.5 for a four-cylinder, at any count); 0.85 is a detection
+favouring two cylinders' periods by 5.7 to 1
 (``(0.85 / 2) / (0.15 / 2)``).  A detector finding impacts of lognormal scatter ``sd`` near its threshold (upper
 tail ``z`` of 1.3-2) favours a cylinder whose impacts are ``g`` times stronger by about ``g^(z / sd)``: 5.7 to 1
 takes 25-60 % stronger impacts in two cylinders' periods at ``sd`` 0.2-0.6, far beyond a healthy engine's 2-5 %

@@ -801,7 +801,9 @@ def _rattle_stage(ps: _Pass, plan: _Plan, track: RpmTrack, reliable: bool, layou
     With a reliable speed the verdict rests on the crank angle (:func:`rattlediag.analysis.rattle.classify`);
     without one, on the impulse train's own periodicity (:func:`rattlediag.analysis.rattle.speed_free_features`,
     :func:`rattlediag.analysis.rattle.classify_speed_free`), whose features are also computed when
-    ``speed_free`` is true (classifier training).
+    ``speed_free`` is true (classifier training).  Either is judged on the lower band
+    :data:`LOW_BAND_HZ` where the record's impulses are there (:func:`_choose_band` on the crank angle,
+    :func:`_choose_band_speed_free` on the impulses' own period).
     """
     fs_low = plan.fs / plan.q
     # the crank angle evaluated chunk by chunk (equal to crank_angle_uniform's array, not held: 115 MB

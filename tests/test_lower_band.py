@@ -404,3 +404,17 @@ def test_render_onto_the_rigsofrods_idle_without_a_reliable_speed(real_data, tmp
     assert abs(ev.rate_Hz / f_render - 1.0) < 0.03
     assert r.verdict.detected
 
+
+
+def test_without_a_speed_the_own_period_is_no_longer_than_a_firing_period(rng, monkeypatch):
+    """Impulses once per engine cycle (a valve train; a real idle car's own abrupt events, periodic at its cycle:
+    the antberg cars tiled to 2 minutes, 5.4 events per second in 0.58 of the 6.8 Hz periods, 0.18 of the firing
+    periods) fill most periods of their own, long period; read as the firing period (200 rpm) or half of one it is
+    no idling engine's, and the lower band is not taken. Read as two firing periods (once per revolution at 400
+    rpm, which the speed-free evidence admits elsewhere) it would be."""
+    x, n = _clicks(rng, 4.0, f_fire=F_FIRE / 4, phases=(0.3,))
+    assert n >= P.LOW_BAND_MIN_IMPACTS
+    r, doc = _free(x, monkeypatch)
+    assert doc["impact_band_Hz"] == list(HIGH)
+    monkeypatch.setattr(P, "LOW_BAND_OWN_PERIOD_FIRINGS", (1.0, 0.5, 2.0))
+    assert _free(x, monkeypatch)[1]["impact_band_Hz"] == list(LOW)

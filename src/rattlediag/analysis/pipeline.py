@@ -459,6 +459,13 @@ periods or more: twice the most the real idle recordings here give without rattl
 the impact band), so the record's impulses are heard where the impacts' housing modes are.  It saves the lower
 band's 0.1 s per 2 minutes at 16 kHz on such records (benchmarks/bench_analyze.py: its rattle holds impacts in 0.46
 of the periods in the impact band, 2824 against 1555 in the lower band)."""
+LOW_BAND_OWN_PERIOD_FIRINGS = (1.0, 0.5)
+"""Without a reliable speed the lower band's own period must be a firing period of an idling engine, or half of one
+(the rate read as the firing rate, or as twice it: :data:`rattlediag.analysis.rattle.NEUTRAL_RATTLE_RPM`), not two
+(once per revolution, which the speed-free evidence admits elsewhere): the occupancy is read on it, and on a period
+longer than the firing's a real idle car's own abrupt events fill most periods by chance (antberg cars tiled to 2
+minutes: 643-690 events, 5.4 per second, periodic at the engine cycle, 6.8 Hz, in 0.58-0.59 of its periods; on the
+firing periods of a crank angle 0.18-0.19)."""
 LOW_BAND_MIN_IMPACT_EDGE_HZ = 900.0
 """The lower band is judged only when the impact band's lower edge (``analysis.band_low_Hz``) is at least this [Hz]:
 an impact band set to reach lower holds the user's own choice of band."""
@@ -881,11 +888,13 @@ def _choose_band_speed_free(free, low: RattleInputs, layout: EngineLayout):
     """The speed-free features and evidence of the lower band ``low``, and its impacts, when the record's impulses
     are there, else None: as :func:`_choose_band` without a crank angle.  The impulses' own period
     (:func:`rattlediag.analysis.rattle.speed_free_features` with ``lower_band``) takes its place: it must be a
-    significant periodicity (``periodic``) at a rate an idling engine's firing gives (``plausible_engine``), the
+    significant periodicity (``periodic``) whose period is an idling engine's firing period or half of one
+    (:data:`LOW_BAND_OWN_PERIOD_FIRINGS`), the
     events that repeat on it as one commanded train are set aside, and the rest must number
     :data:`LOW_BAND_MIN_IMPACTS`, :data:`LOW_BAND_GAIN` times the impact band's (``free``, its speed-free
     features), in :data:`LOW_BAND_MIN_OCCUPANCY` of the own periods, with a repeatable waveform
     (:data:`LOW_BAND_MAX_RISE_SPREAD_S`: the shape needs no speed)."""
+    from . import rattle as R
     from .rattle import lower_band_events, rise_time_spread_s
 
     def shaped(pk):
@@ -902,8 +911,9 @@ def _choose_band_speed_free(free, low: RattleInputs, layout: EngineLayout):
     if not (enough(ev0.size) and shaped(ev0)):
         return None
     f_low, ev, pk = speed_free_features(low, cylinders=layout.cylinders, strokes=layout.strokes, lower_band=True,
-                                        with_impacts=True)
-    if not (ev.periodic and ev.plausible_engine):
+                                        with_impacts=True, events_at=ev0)
+    lo, hi = R.NEUTRAL_RATTLE_RPM
+    if not (ev.periodic and any(lo <= k * ev.firing_rpm <= hi for k in LOW_BAND_OWN_PERIOD_FIRINGS)):
         return None
     if not enough(f_low.n_impacts) or f_low.firing_occupancy < LOW_BAND_MIN_OCCUPANCY or not shaped(pk):
         return None

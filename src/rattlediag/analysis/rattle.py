@@ -1580,7 +1580,8 @@ def lower_band_events(inp: RattleInputs, f_fire: float) -> np.ndarray:
 
 
 def speed_free_features(inp: RattleInputs, *, cylinders: int = 4, strokes: int = 4,
-                        n_bins: int = 36, lower_band: bool = False, with_impacts: bool = False):
+                        n_bins: int = 36, lower_band: bool = False, with_impacts: bool = False,
+                        events_at: np.ndarray | None = None):
     """Rattle features on the impulse train's own period, and the evidence it gives (no engine speed).
 
     Impacts are detected with the refractory time of a nominal 800 rpm idle, their own dominant
@@ -1608,6 +1609,9 @@ def speed_free_features(inp: RattleInputs, *, cylinders: int = 4, strokes: int =
 
     with_impacts : bool
         Also return the impacts' envelope sample indices.
+    events_at : ndarray of int, optional
+        With ``lower_band``: its events when already found (:func:`lower_band_events` at the nominal 800 rpm
+        refractory time; the impacts are those of them the own period's commanded-train test keeps).
 
     Returns
     -------
@@ -1620,7 +1624,10 @@ def speed_free_features(inp: RattleInputs, *, cylinders: int = 4, strokes: int =
     fo = cylinders / (strokes / 2.0)
     env = np.asarray(inp.env)
     n = env.size
-    pk0 = lower_band_events(inp, fo * 800.0 / 60.0) if lower_band else impacts(inp, fo * 800.0 / 60.0)
+    if lower_band:
+        pk0 = lower_band_events(inp, fo * 800.0 / 60.0) if events_at is None else np.asarray(events_at, dtype=int)
+    else:
+        pk0 = impacts(inp, fo * 800.0 / 60.0)
     f_self, r_self, fg, rg = impact_periodicity(pk0 / inp.fs_env, f_min=OWN_PERIOD_RANGE_HZ[0],
                                                 f_max=min(OWN_PERIOD_RANGE_HZ[1], 0.45 * inp.fs_env), curve=True)
     t0 = pk0 / inp.fs_env
@@ -1663,10 +1670,9 @@ def speed_free_features(inp: RattleInputs, *, cylinders: int = 4, strokes: int =
     rpm = np.full(max(1, n // 64), 60.0 * f_use / fo)
     # the low-pass impacts are judged on the own period only when the three-band impacts gave one (a nominal 800 rpm
     # phase cannot tell a commanded train from a scattered one)
-    if lower_band:  # every event judged, on the own period (none without one), found as impacts() finds them
-        pk = lower_band_events(inp, fo * float(np.median(rpm)) / 60.0) if f_self > 0 else pk0[:0]
-        if own_period_commanded(env, pk, f_self, inp.fs_env, cylinders, strokes):
-            pk = pk[:0]
+    if lower_band:  # every event judged, on the own period (none without one)
+        pk = pk0 if f_self > 0 and not own_period_commanded(env, pk0, f_self, inp.fs_env, cylinders, strokes) \
+            else pk0[:0]
     else:
         pk = impacts(inp, fo * float(np.median(rpm)) / 60.0, psi / fo if f_self > 0 else None, cylinders=cylinders,
                      strokes=strokes)

@@ -277,6 +277,7 @@ def _free(y, monkeypatch, fs=FS):
         return track, False, w
 
     monkeypatch.setattr(P, "_speed_track", unreliable)
+    monkeypatch.setattr(P, "LOW_BAND_SPEED_FREE", True)  # off by default (its docstring): these tests judge it on
     r = analyze_array(y, fs, with_orders=False)
     monkeypatch.setattr(P, "_speed_track", orig)
     assert not r.extra["speed_reliable"]
@@ -379,14 +380,16 @@ def test_without_a_speed_the_renders_engine_noise_is_set_aside(rpm, monkeypatch)
 
 
 @pytest.mark.real_data
-def test_render_onto_the_rigsofrods_idle_without_a_reliable_speed(real_data, tmp_path):
+def test_render_onto_the_rigsofrods_idle_without_a_reliable_speed(real_data, tmp_path, monkeypatch):
     """The game's diesel idle has no reliable tacholess speed: the default rattle rendered onto it at 4 dB over its
-    A-weighted level is found in the lower band on the speed-free evidence, at its own period the firing rate of the
-    speed onto rendered it at; the recording alone stays no rattle in the impact band."""
+    A-weighted level is found in the lower band on the speed-free evidence (with the speed-free lower band on), at its
+    own period the firing rate of the speed onto rendered it at; the recording alone stays no rattle in the impact
+    band."""
     from rattlediag.analysis.io import read_signal
     from rattlediag.jobs.onto import render_onto
 
     rec = real_data / "rigsofrods_diesel" / "default_diesel_idle.wav"
+    monkeypatch.setattr(P, "LOW_BAND_SPEED_FREE", True)
     x, fs = read_signal(rec)
     r = analyze_array(x, fs, with_orders=False)
     assert not r.extra["speed_reliable"] and not r.verdict.detected
@@ -418,3 +421,38 @@ def test_without_a_speed_the_own_period_is_no_longer_than_a_firing_period(rng, m
     assert doc["impact_band_Hz"] == list(HIGH)
     monkeypatch.setattr(P, "LOW_BAND_OWN_PERIOD_FIRINGS", (1.0, 0.5, 2.0))
     assert _free(x, monkeypatch)[1]["impact_band_Hz"] == list(LOW)
+
+
+def _bearing_train(rng, f_defect=160.0, f_shaft=29.95, snr_db=12.0):
+    """An inner-race-like bearing train: impulses at ``f_defect`` with 1 % slip, amplitude-modulated at the shaft rate
+    (the load zone), through the 450 Hz stage, ``snr_db`` over the background in 250-1600 Hz (the session-10
+    review's case B1)."""
+    from scipy.signal import lfilter
+
+    n = int(FS * DUR)
+    t = np.cumsum((1.0 / f_defect) * (1.0 + 0.01 * rng.standard_normal(int(DUR * f_defect) + 10)))
+    t = t[t < DUR - 0.05]
+    imp = np.zeros(n)
+    np.add.at(imp, (t * FS).astype(int), rng.lognormal(0.0, 0.2, t.size) * (1 + np.cos(2 * np.pi * f_shaft * t)) ** 2)
+    x = lfilter(*_stage(), imp)
+    bg = _background(n, rng)
+    return x + bg * math.sqrt(_ms(LOW, x) / _ms(LOW, bg) / 10 ** (snr_db / 10))
+
+
+def test_without_a_speed_the_lower_band_is_off_by_default(rng, monkeypatch):
+    """The speed-free lower band is off (pipeline.LOW_BAND_SPEED_FREE): a bearing-like train through a stage, its own
+    period the shaft's (a plausible "898 rpm" firing), is judged in the impact band, never rattle."""
+    x = _bearing_train(rng)
+    orig = P._speed_track
+    monkeypatch.setattr(P, "_speed_track", lambda *a, **k: (orig(*a, **k)[0], False, orig(*a, **k)[2]))
+    r = analyze_array(x, FS, with_orders=False)
+    assert not r.extra["speed_reliable"] and r.to_dict()["rattle"]["evidence"] == "speed_free"
+    assert r.impulsiveness["impact_band_Hz"] == list(HIGH) and not r.verdict.detected
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "known limit, why the speed-free lower band is off (pipeline.LOW_BAND_SPEED_FREE): its own-period gates take a "
+    "bearing-like train amplitude-modulated at a shaft rate for rattle (session-10 review B1)"))
+def test_without_a_speed_the_lower_band_sets_a_bearing_train_aside(rng, monkeypatch):
+    r, doc = _free(_bearing_train(rng), monkeypatch)
+    assert not r.verdict.detected

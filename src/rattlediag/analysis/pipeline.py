@@ -459,6 +459,16 @@ periods or more: twice the most the real idle recordings here give without rattl
 the impact band), so the record's impulses are heard where the impacts' housing modes are.  It saves the lower
 band's 0.1 s per 2 minutes at 16 kHz on such records (benchmarks/bench_analyze.py: its rattle holds impacts in 0.46
 of the periods in the impact band, 2824 against 1555 in the lower band)."""
+LOW_BAND_SPEED_FREE = False
+"""Judge the lower band on the speed-free path too (without a reliable speed, :func:`_choose_band_speed_free`).  Off:
+the review of session 10 (two blocking findings, speed taken as unreliable, 16 kHz) found impulse trains that are
+not rattle read as rattle there, and no gate yet that sets them aside without losing the rattle: a bearing-like train
+(160 Hz amplitude-modulated at a 29.95 Hz shaft, through a 450 Hz stage) over the real rigsofrods idle tiled to two
+minutes read "rattle p 0.94" (its own period the shaft's, a plausible "898 rpm"); impulses at 85-200 Hz with 1 %
+slip, 15 of 56 detected (none without the lower band); an injector's and a pump's commanded click trains interleaved
+(0.3 deg each), 21-22 of 30 detected, because the commanded-train test judges the events as one train on one own
+period.  On, the default rattle rendered onto the rigsofrods idle is found 4 of 8 times (off: 1 of 8;
+benchmarks/onto_roundtrip.py).  docs/physics.md#lower-band-without-a-speed."""
 LOW_BAND_OWN_PERIOD_FIRINGS = (1.0, 0.5)
 """Without a reliable speed the lower band's own period must be a firing period of an idling engine, or half of one
 (the rate read as the firing rate, or as twice it: :data:`rattlediag.analysis.rattle.NEUTRAL_RATTLE_RPM`), not two
@@ -810,7 +820,7 @@ def _rattle_stage(ps: _Pass, plan: _Plan, track: RpmTrack, reliable: bool, layou
     :func:`rattlediag.analysis.rattle.classify_speed_free`), whose features are also computed when
     ``speed_free`` is true (classifier training).  Either is judged on the lower band
     :data:`LOW_BAND_HZ` where the record's impulses are there (:func:`_choose_band` on the crank angle,
-    :func:`_choose_band_speed_free` on the impulses' own period).
+    :func:`_choose_band_speed_free` on the impulses' own period, when :data:`LOW_BAND_SPEED_FREE`).
     """
     fs_low = plan.fs / plan.q
     # the crank angle evaluated chunk by chunk (equal to crank_angle_uniform's array, not held: 115 MB
@@ -832,7 +842,7 @@ def _rattle_stage(ps: _Pass, plan: _Plan, track: RpmTrack, reliable: bool, layou
     # the lower band is listened to where the impact band does not already hear impacts in many firing periods (of
     # the crank angle with a reliable speed; of the impulses' own period for the speed-free evidence)
     with_speed = reliable and features.firing_occupancy < LOW_BAND_SKIP_OCCUPANCY
-    without = free is not None and free[0].firing_occupancy < LOW_BAND_SKIP_OCCUPANCY
+    without = LOW_BAND_SPEED_FREE and free is not None and free[0].firing_occupancy < LOW_BAND_SKIP_OCCUPANCY
     if acfg is not None and (with_speed or without):
         # the impact band's envelopes have served: freed before the lower band's are made (one hour at 48 kHz: 101 MB)
         del inp

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from rattlediag.analysis import rattle as R
+from rattlediag.analysis.calibration import RULE_PROB_CEILING
 from rattlediag.analysis.pipeline import SpeedSource, analyze_array
 
 
@@ -230,8 +231,12 @@ def test_the_tick_rule_decides_only_what_the_earlier_rules_leave():
     # the rule names a tick only where the classifier would have decided; the rules before it (sparse impulses, not
     # locked, speed unknown) keep their reasons, and at its limits (19 triples, 6 % double periods, three resonances)
     # it does not fire
-    v = R.classify(_tick_features(), speed_reliable=True, estimated_rpm=800.0)
+    # the rule's cap (uncalibrated), and with the shipped calibration the training rate of its bin, which may pass the
+    # cap but stays under RULE_PROB_CEILING: never detected
+    v = R.classify(_tick_features(), speed_reliable=True, estimated_rpm=800.0, rule_rates={})
     assert v.reason == "tick" and not v.detected and v.probability <= R.TICK_PROB_CAP
+    v = R.classify(_tick_features(), speed_reliable=True, estimated_rpm=800.0)
+    assert v.reason == "tick" and not v.detected and v.probability <= RULE_PROB_CEILING
     assert R.classify(_tick_features(firing_occupancy=0.05), speed_reliable=True).reason == "sparse"
     assert R.classify(_tick_features(impacts_per_s=1.0), speed_reliable=True).reason == "sparse"
     unlocked = R.classify(_tick_features(phase_locking_p=0.5, phase_locking_max=0.05), speed_reliable=True)
@@ -255,8 +260,10 @@ def test_without_a_reliable_speed_a_periodic_tick_train_is_a_tick():
     # commanded crank angle is a tick there too, after the rules that come first (sparse, no periodicity)
     ev = R.SpeedFreeEvidence(rate_Hz=26.7, periodicity=0.99, firing_rpm=800.0, p_value=1e-30, periodic=True,
                              plausible_engine=True)
-    v = R.classify_speed_free(_tick_features(), ev)
+    v = R.classify_speed_free(_tick_features(), ev, rule_rates={})
     assert v.reason == "tick" and not v.detected and v.probability <= R.TICK_PROB_CAP
+    v = R.classify_speed_free(_tick_features(), ev)
+    assert v.reason == "tick" and not v.detected and v.probability <= RULE_PROB_CEILING
     assert R.classify_speed_free(_tick_features(impacts_per_s=1.0), ev).reason == "sparse"
     import dataclasses
 

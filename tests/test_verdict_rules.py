@@ -220,6 +220,14 @@ def test_a_tick_through_several_modes_is_a_tick_and_rattle_found_alike_is_not():
         assert not R.repeating_tick(_timed(both, rpm, dur))
 
 
+def _sure_rattle(rpm):
+    """classify's arguments with a model sure of rattle (what only a rule can veto), the speed reliable, the rules'
+    own caps (no calibration)."""
+    sure = {"coef": [0.0] * len(R.FEATURE_NAMES), "intercept": 5.0, "mu": [0.0] * len(R.FEATURE_NAMES),
+            "sd": [1.0] * len(R.FEATURE_NAMES)}
+    return dict(model=sure, speed_reliable=True, estimated_rpm=rpm, rule_rates={})
+
+
 def test_once_per_cycle_holds_under_rattle_found_in_part():
     # rattle in every firing period (one or two flanks, 3 % scatter), found in 0.3-60 % of its impacts, on 2-, 4- and
     # 6-cylinder engines: the impacts fall in any firing period of the cycle with the same chance, and the cycle
@@ -249,9 +257,7 @@ def test_once_per_cycle_holds_under_rattle_found_in_part():
 def test_a_tick_once_per_cycle_found_in_part_is_a_tick_and_rattle_favouring_one_firing_is_not():
     rng = np.random.default_rng(14)
     rpm = 800.0
-    sure = {"coef": [0.0] * len(R.FEATURE_NAMES), "intercept": 5.0, "mu": [0.0] * len(R.FEATURE_NAMES),
-            "sd": [1.0] * len(R.FEATURE_NAMES)}
-    kw = dict(model=sure, speed_reliable=True, estimated_rpm=rpm, rule_rates={})
+    kw = _sure_rattle(rpm)
     for cyl in (2, 4, 6):
         periods = 100 * cyl  # 100 engine cycles
         dur = periods / (cyl / 2.0 * rpm / 60.0)
@@ -339,9 +345,7 @@ def test_ticks_of_some_cylinders_are_a_tick_and_rattle_favouring_them_is_not():
     # stronger impact there) is uneven beyond chance but not a tick
     rng = np.random.default_rng(22)
     rpm = 800.0
-    sure = {"coef": [0.0] * len(R.FEATURE_NAMES), "intercept": 5.0, "mu": [0.0] * len(R.FEATURE_NAMES),
-            "sd": [1.0] * len(R.FEATURE_NAMES)}
-    kw = dict(model=sure, speed_reliable=True, estimated_rpm=rpm, rule_rates={})
+    kw = _sure_rattle(rpm)
     for cyl, ticking in ((4, (0, 1)), (4, (0, 2)), (6, (0, 2, 4)), (6, (0, 1, 2))):
         periods = 60 * cyl  # 60 engine cycles
         dur = periods / (cyl / 2.0 * rpm / 60.0)

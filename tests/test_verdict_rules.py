@@ -228,6 +228,22 @@ def _sure_rattle(rpm):
     return dict(model=sure, speed_reliable=True, estimated_rpm=rpm, rule_rates={})
 
 
+def _rattle_found_in_part(rng, draws, cylinders, periods):
+    """Rule features of ``draws`` rattles in every firing period (one or two flanks, 3 % scatter) found in 0.3-60 % of
+    their impacts, on engines of ``cylinders`` (drawn) at 600-1200 rpm over ``periods`` (low, high) firing periods;
+    draws leaving fewer than 3 impacts are skipped."""
+    for _ in range(draws):
+        cyl = int(rng.choice(cylinders))
+        rpm = rng.uniform(600, 1200)
+        n_periods = int(rng.integers(*periods))
+        dur = n_periods / (cyl / 2.0 * rpm / 60.0)
+        found = math.exp(rng.uniform(math.log(0.003), math.log(0.6)))
+        u = np.concatenate([_train(rng, n_periods, 1, ph, 0.03, found)
+                            for ph in (0.2, 0.7)[:int(rng.integers(1, 3))]])
+        if u.size >= 3:
+            yield _timed(u, rpm, dur, cyl=cyl)
+
+
 def test_once_per_cycle_holds_under_rattle_found_in_part():
     # rattle in every firing period (one or two flanks, 3 % scatter), found in 0.3-60 % of its impacts, on 2-, 4- and
     # 6-cylinder engines: the impacts fall in any firing period of the cycle with the same chance, and the cycle
@@ -235,16 +251,7 @@ def test_once_per_cycle_holds_under_rattle_found_in_part():
     # clustering, a few impacts cluster by chance
     rng = np.random.default_rng(13)
     claimed = chance = n = 0
-    for _ in range(600):
-        cyl = int(rng.choice([2, 4, 6]))
-        rpm = rng.uniform(600, 1200)
-        periods = int(rng.integers(100, 600))
-        dur = periods / (cyl / 2.0 * rpm / 60.0)
-        found = math.exp(rng.uniform(math.log(0.003), math.log(0.6)))
-        u = np.concatenate([_train(rng, periods, 1, ph, 0.03, found) for ph in (0.2, 0.7)[:int(rng.integers(1, 3))]])
-        if u.size < 3:
-            continue
-        f = _timed(u, rpm, dur, cyl=cyl)
+    for f in _rattle_found_in_part(rng, 600, [2, 4, 6], (100, 600)):
         chance += f.cycle_locking >= R.CYCLE_TICK_MIN_LOCKING
         claimed += R.once_per_cycle_tick(f)
         n += 1
@@ -314,16 +321,7 @@ def test_cycle_slots_hold_under_rattle_found_in_part():
     rng = np.random.default_rng(21)
     claimed = significant = by_share = n = 0
     shares = []
-    for _ in range(600):
-        cyl = int(rng.choice([4, 6]))
-        rpm = rng.uniform(600, 1200)
-        periods = int(rng.integers(60, 2400))
-        dur = periods / (cyl / 2.0 * rpm / 60.0)
-        found = math.exp(rng.uniform(math.log(0.003), math.log(0.6)))
-        u = np.concatenate([_train(rng, periods, 1, ph, 0.03, found) for ph in (0.2, 0.7)[:int(rng.integers(1, 3))]])
-        if u.size < 3:
-            continue
-        f = _timed(u, rpm, dur, cyl=cyl)
+    for f in _rattle_found_in_part(rng, 600, [4, 6], (60, 2400)):
         significant += f.cycle_slot_p <= R.UNLOCKED_P
         by_share += f.cycle_slot_fraction >= R.CAM_TICK_MIN_SHARE
         shares.append(f.cycle_slot_fraction)

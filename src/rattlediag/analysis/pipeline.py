@@ -872,23 +872,38 @@ def _rattle_stage(ps: _Pass, plan: _Plan, track: RpmTrack, reliable: bool, layou
     return features, verdict, list(verdict.notes), th, r_low, free, band_used
 
 
+def _low_band_enough(n: int, n_impact_band: int) -> bool:
+    """At least :data:`LOW_BAND_MIN_IMPACTS` impacts in the lower band, :data:`LOW_BAND_GAIN` times the impact band's
+    ``n_impact_band``."""
+    return n >= LOW_BAND_MIN_IMPACTS and n >= LOW_BAND_GAIN * n_impact_band
+
+
+def _low_band_shaped(low: RattleInputs, pk: np.ndarray) -> bool:
+    """The lower band's events at ``pk`` have an impulse's repeatable shape: the robust spread of their rise times
+    (:func:`rattlediag.analysis.rattle.rise_time_spread_s`) at its one-sided 95 % upper bound at most
+    :data:`LOW_BAND_MAX_RISE_SPREAD_S` (False for fewer than 5 events, whose spread is not measured)."""
+    from .rattle import rise_time_spread_s
+
+    spread = rise_time_spread_s(low.env, pk, low.fs_env) * (1.0 + 1.645 * 1.1664 / math.sqrt(max(pk.size, 1)))
+    return bool(spread <= LOW_BAND_MAX_RISE_SPREAD_S)
+
+
 def _choose_band(features: RattleFeatures, low: RattleInputs, th, rpm_env, layout: EngineLayout):
     """The features of the lower band ``low`` when the record's impulses are there, else None: it finds at least
     :data:`LOW_BAND_MIN_IMPACTS` impacts (:func:`rattlediag.analysis.rattle.impacts` with ``lower_band``: all of
     them judged by the commanded-train test), :data:`LOW_BAND_GAIN` times as many as the impact band, in
     :data:`LOW_BAND_MIN_OCCUPANCY` of the firing periods, with a repeatable waveform
     (:data:`LOW_BAND_MAX_RISE_SPREAD_S`)."""
-    from .rattle import firing_period_occupancy, impacts, rise_time_spread_s
+    from .rattle import firing_period_occupancy, impacts
 
     fo = layout.cylinders / (layout.strokes / 2.0)
     f_fire = fo * float(np.median(rpm_env)) / 60.0 if np.size(rpm_env) else 1.0
     pk = impacts(low, f_fire, th, cylinders=layout.cylinders, strokes=layout.strokes, lower_band=True)
-    if pk.size < LOW_BAND_MIN_IMPACTS or pk.size < LOW_BAND_GAIN * features.n_impacts:
+    if not _low_band_enough(pk.size, features.n_impacts):
         return None
     if firing_period_occupancy(th, pk, fo)[2] < LOW_BAND_MIN_OCCUPANCY:
         return None
-    spread = rise_time_spread_s(low.env, pk, low.fs_env) * (1.0 + 1.645 * 1.1664 / math.sqrt(pk.size))
-    if not spread <= LOW_BAND_MAX_RISE_SPREAD_S:
+    if not _low_band_shaped(low, pk):
         return None
     return rattle_features(low, th, rpm_env, cylinders=layout.cylinders, strokes=layout.strokes, lower_band=True,
                            impacts_at=pk)
@@ -905,27 +920,21 @@ def _choose_band_speed_free(free, low: RattleInputs, layout: EngineLayout):
     features), in :data:`LOW_BAND_MIN_OCCUPANCY` of the own periods, with a repeatable waveform
     (:data:`LOW_BAND_MAX_RISE_SPREAD_S`: the shape needs no speed)."""
     from . import rattle as R
-    from .rattle import lower_band_events, rise_time_spread_s
-
-    def shaped(pk):
-        return rise_time_spread_s(low.env, pk, low.fs_env) * (1.0 + 1.645 * 1.1664 / math.sqrt(max(pk.size, 1))) \
-            <= LOW_BAND_MAX_RISE_SPREAD_S
-
-    def enough(n):
-        return n >= LOW_BAND_MIN_IMPACTS and n >= LOW_BAND_GAIN * free[0].n_impacts
+    from .rattle import lower_band_events
 
     # the gates that need no period first, on all the events the test would judge (the period's search is the cost:
     # 0.6 s for 2 minutes of 1750 events); then on the impacts that the own period's commanded-train test keeps
     fo = layout.cylinders / (layout.strokes / 2.0)
     ev0 = lower_band_events(low, fo * 800.0 / 60.0)
-    if not (enough(ev0.size) and shaped(ev0)):
+    if not (_low_band_enough(ev0.size, free[0].n_impacts) and _low_band_shaped(low, ev0)):
         return None
     f_low, ev, pk = speed_free_features(low, cylinders=layout.cylinders, strokes=layout.strokes, lower_band=True,
                                         with_impacts=True, events_at=ev0)
     lo, hi = R.NEUTRAL_RATTLE_RPM
     if not (ev.periodic and any(lo <= k * ev.firing_rpm <= hi for k in LOW_BAND_OWN_PERIOD_FIRINGS)):
         return None
-    if not enough(f_low.n_impacts) or f_low.firing_occupancy < LOW_BAND_MIN_OCCUPANCY or not shaped(pk):
+    if (not _low_band_enough(f_low.n_impacts, free[0].n_impacts) or f_low.firing_occupancy < LOW_BAND_MIN_OCCUPANCY
+            or not _low_band_shaped(low, pk)):
         return None
     return f_low, ev, pk
 

@@ -2291,6 +2291,16 @@ def _cycle_tick_note(feat: RattleFeatures) -> str:
             f"not neutral gear rattle (which hits in most firing periods)")
 
 
+def _tick_rule_note(feat: RattleFeatures) -> str | None:
+    """The note of the first tick rule that holds (:func:`repeating_tick`, :func:`once_per_cycle_tick`,
+    :func:`camshaft_tick`), None when none does: each rule judged once."""
+    for rule, note in ((repeating_tick, _tick_note), (once_per_cycle_tick, _cycle_tick_note),
+                       (camshaft_tick, _cam_tick_note)):
+        if rule(feat):
+            return note(feat)
+    return None
+
+
 CALIBRATED_RULES = ("no_impacts", "sparse", "periodic_non_engine", "tick")
 """Rules whose probability is the rate of rattle among the training cases they decide (:func:`rule_probability`)."""
 
@@ -2487,13 +2497,12 @@ def classify(feat: RattleFeatures, *, model: dict | None = None, speed_reliable:
             f"defect frequency), not gear rattle")
     # a tick is judged on impacts locked to the firing only: unlocked ones are "not_locked" already, and a tick note
     # beside "not locked to the firing" would contradict it (a speed error smears the phases, not the scatter)
-    if speed_reliable and locked is True and feat.n_impacts >= 3 and (
-            repeating_tick(feat) or once_per_cycle_tick(feat) or camshaft_tick(feat)):
+    tick = _tick_rule_note(feat) if speed_reliable and locked is True and feat.n_impacts >= 3 else None
+    if tick is not None:
         prob = min(prob, TICK_PROB_CAP)
         if reason == "model":
             reason = "tick"
-        notes.append(_tick_note(feat) if repeating_tick(feat) else
-                     _cycle_tick_note(feat) if once_per_cycle_tick(feat) else _cam_tick_note(feat))
+        notes.append(tick)
     if (speed_reliable and estimated_rpm is not None and estimated_rpm > TICK_TRAIN_MIN_RPM and feat.n_impacts >= 3
             and prob > TICK_TRAIN_PROB_CAP and one_impulse_per_period(feat)):
         prob = TICK_TRAIN_PROB_CAP

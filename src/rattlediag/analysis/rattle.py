@@ -1370,6 +1370,16 @@ class SpeedFreeEvidence:
         the impulses are evenly spaced at a rate that the own period does not explain (as a bearing defect
         rate modulated at a shaft rate is).  Reported, not a rule: the project's impact model rattles with
         such a rhythm of its own too (flights across the backlash in the irregular regime).
+    own_cycle_slot_fraction : float
+        Share of the impacts in the fullest half of the engine cycle's firing periods, beyond chance, counted on the
+        own period (:func:`own_cycle_slots`; 1/2 for impacts spread evenly over the cylinders, 1 for impulses of half
+        of them) [-].
+    own_cycle_slot_p : float
+        Dimensionless: probability of a spread over those slots at least as uneven if each impact fell in any of
+        them with the same chance (rattle found in part) [-].
+    own_cycle_by_parity : bool
+        The own period may be half a firing period (``firing_rpm`` / 2 an idle speed, :data:`NEUTRAL_RATTLE_RPM`), so
+        the slots were compared with those of the same parity only (unequal flanks set aside).
     """
 
     rate_Hz: float
@@ -1382,6 +1392,9 @@ class SpeedFreeEvidence:
     non_harmonic_Hz: float = 0.0
     non_harmonic_periodicity: float = 0.0
     non_harmonic: bool = False
+    own_cycle_slot_fraction: float = 0.0
+    own_cycle_slot_p: float = 1.0
+    own_cycle_by_parity: bool = False
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -1561,6 +1574,83 @@ is half the firing).  On training seeds 0..59 adding the last took the speed-fre
 rattle from 16 to 18 of 29 and of real-background rattle from 14 to 15 of 32, false positives unchanged."""
 
 
+def own_cycle_slots(psi: np.ndarray, chunk: np.ndarray, cylinders: int = 4, *,
+                    by_parity: bool = True) -> tuple[float, float]:
+    """How impacts share the engine cycle's firing periods without a speed, counted on their own period: the share in
+    the most-hit half of the slots, beyond chance, and the p-value if each impact fell in any slot with the same chance
+    (:func:`cycle_slots` on the own period).
+
+    The own period (``SpeedFreeEvidence.rate_Hz``; period ``k`` of an impact is ``floor(psi_k / 2 pi)``, its impacts
+    clustering about the middle, :func:`own_period_phase`) is taken as the slot and ``cylinders`` of them as the
+    cycle.  It may be the firing period, two of them (once per revolution) or half of one (double-sided), and the
+    test keeps its level on each (docs/physics.md#cycle-slots-without-a-speed), under the null of rattle driven by
+    every firing and found in part:
+
+    - the firing period: the slots are the cylinders' firing periods, the test is the one with a speed;
+    - two firing periods: a slot is a revolution's two firings, ``cylinders`` slots two cycles; the own periods are
+      alike under the null (impacts in every firing found alike), so they fill the slots alike;
+    - half of one: a slot is one flank of a firing, and a drive flank found more often than the back flank fills the
+      even slots more than the odd ones (no unevenness across the cylinders).  With ``by_parity`` (where that
+      hypothesis gives an idle speed) the slots are compared with those of the same parity only: Pearson's statistic
+      within the even and within the odd slots, conditional on their totals (``cylinders - 2`` degrees of freedom per
+      chunk; the parity split itself, the one contrast that the flanks may carry, is set aside).  Impulses of
+      adjacent cylinders in the firing order (two of four: the slots 0 and 1) or of one cylinder are seen either way;
+      of opposite ones (0 and 2: one in every revolution) only without it: they are the once-per-revolution pattern
+      that the own period would be the two-firing one of.
+
+    Chunk by chunk (``chunk``: the own phase's chunks, each of one linear phase, so its periods are counted on one
+    rate), the statistics are summed against chi-square with their degrees of freedom (slots of classes with
+    impacts).  The share is read from the unevenness beyond chance as in :func:`cycle_slots`,
+    ``V^2 = max(0, X - d) / (n (K - 1))``, ``s = (m + sqrt(V^2 (K - 1) m (K - m))) / K``, ``m = K // 2`` (the same
+    for unevenness the parity split does not carry: two adjacent cylinders of four read 1, a detection favouring
+    them three to one 0.75).
+
+    Parameters
+    ----------
+    psi : ndarray
+        Own phase of the impacts [rad] (:func:`own_period_phase` at their envelope samples).
+    chunk : ndarray of int
+        Chunk of each impact (the own phase's chunks, :func:`_chunk_edges`).
+    cylinders : int
+        Firing periods per engine cycle (two- or four-stroke).
+    by_parity : bool
+        Compare slots of the same parity only.
+
+    Returns
+    -------
+    (float, float)
+        Share [-] (0 without impacts), p-value [-] (1 with fewer than 2 slots to compare per class or fewer than 3
+        impacts).
+    """
+    from scipy.stats import chi2
+
+    psi = np.asarray(psi, dtype=float)
+    chunk = np.asarray(chunk, dtype=int)
+    k = int(cylinders)
+    if psi.size < 3 or k < 2:
+        return (0.0 if psi.size == 0 else (k // 2) / k if k >= 2 else 1.0), 1.0
+    slot = np.floor(psi / (2 * math.pi)).astype(np.int64) % k
+    counts = np.zeros((int(chunk.max()) + 1, k))
+    np.add.at(counts, (chunk, slot), 1.0)
+    classes = (np.arange(0, k, 2), np.arange(1, k, 2)) if by_parity and k % 2 == 0 else (np.arange(k),)
+    stat, dof = 0.0, 0
+    for cls in classes:
+        if cls.size < 2:
+            continue
+        c = counts[:, cls]
+        tot = c.sum(axis=1)
+        use = tot > 0
+        e = tot[use, None] / cls.size
+        stat += float(np.sum((c[use] - e) ** 2 / e))
+        dof += (cls.size - 1) * int(use.sum())
+    if dof == 0:
+        return (k // 2) / k, 1.0
+    v2 = max(0.0, stat - dof) / (psi.size * (k - 1))
+    m = k // 2
+    share = (m + math.sqrt(v2 * (k - 1) * m * (k - m))) / k
+    return float(min(share, 1.0)), float(chi2.sf(stat, dof))
+
+
 def _refine_rate(f0: float, fg: np.ndarray, rg: np.ndarray, rel: float = 0.03) -> float:
     """The rate of the largest resultant ``rg`` on the grid ``fg`` within ``f0 (1 +- rel)`` (``f0`` if none)."""
     k = np.flatnonzero(np.abs(fg - f0) <= rel * f0)
@@ -1689,6 +1779,11 @@ def speed_free_features(inp: RattleInputs, *, cylinders: int = 4, strokes: int =
     firing_rpm = 60.0 * f_self / fo
     lo, hi = NEUTRAL_RATTLE_RPM
     plaus = bool(f_self > 0 and any(lo <= k * firing_rpm <= hi for k in _PLAUSIBLE_MULTIPLES))
+    # the impacts over the engine cycle's firing periods counted on the own period (each own-phase chunk one linear
+    # phase: its periods counted on one rate); the flanks' parity set aside where the own period may be half a firing
+    by_parity = bool(lo <= 0.5 * firing_rpm <= hi)
+    slot_share, slot_p = own_cycle_slots(psi[pk], np.searchsorted(_chunk_edges(n, inp.fs_env), pk, side="right") - 1,
+                                         cylinders, by_parity=by_parity) if f_self > 0 and pk.size else (0.0, 1.0)
     # a second periodicity that is no harmonic (nor half harmonic) of the own rate: impulses evenly spaced at
     # a faster rate, grouped at the slower one (a bearing defect rate amplitude-modulated at the shaft rate)
     f_nh, r_nh, p_nh = 0.0, 0.0, 1.0
@@ -1706,7 +1801,9 @@ def speed_free_features(inp: RattleInputs, *, cylinders: int = 4, strokes: int =
                                          and max(feat.phase_locking_max, r_w) >= LOCK_MIN_RESULTANT),
                            plausible_engine=plaus, envelope_line_Hz=float(f_line), non_harmonic_Hz=f_nh,
                            non_harmonic_periodicity=r_nh,
-                           non_harmonic=bool(p_nh <= UNLOCKED_P and r_nh >= LOCK_MIN_RESULTANT))
+                           non_harmonic=bool(p_nh <= UNLOCKED_P and r_nh >= LOCK_MIN_RESULTANT),
+                           own_cycle_slot_fraction=slot_share, own_cycle_slot_p=slot_p,
+                           own_cycle_by_parity=by_parity)
     return (feat, ev, pk) if with_impacts else (feat, ev)
 
 
@@ -2519,6 +2616,34 @@ def classify(feat: RattleFeatures, *, model: dict | None = None, speed_reliable:
     return _verdict(feat, prob, reason, reason == "model" and prob >= 0.5, conf_cap, locked, p_model, notes)
 
 
+def own_cycle_tick(feat: RattleFeatures, evidence: SpeedFreeEvidence) -> bool:
+    """Without a speed, impulses of some cylinders only, one per period of their own periodicity: a tick, not rattle.
+
+    :func:`camshaft_tick` on the impulses' own period (:func:`own_cycle_slots`): a valve train, one or some cylinders'
+    combustion, injection or ignition fill some of the engine cycle's firing periods and leave the others
+    (docs/physics.md#cycle-slots-without-a-speed); rattle, driven by every firing, found in part fills them alike.
+    The own period may be the firing period, half of it or two of them: the impacts must be uneven across the
+    cylinders on every one of those hypotheses whose speed is an idle speed.  True when at least
+    :data:`CAM_TICK_MIN_SHARE` of the impacts fall in the fullest half of the slots (``own_cycle_slot_fraction``),
+    the spread is uneven beyond what rattle found in part leaves (``own_cycle_slot_p`` at most ``UNLOCKED_P``), and
+    the occupied own periods hold one event each (:func:`_one_event_per_period`), the limits of the rule with a
+    speed.
+
+    Parameters
+    ----------
+    feat : RattleFeatures
+        Features on the impulses' own period (:func:`speed_free_features`).
+    evidence : SpeedFreeEvidence
+        Their own periodicity and the cycle slots on it.
+
+    Returns
+    -------
+    bool
+    """
+    return (evidence.own_cycle_slot_fraction >= CAM_TICK_MIN_SHARE and evidence.own_cycle_slot_p <= UNLOCKED_P
+            and _one_event_per_period(feat))
+
+
 SPEED_FREE_NOTE = "speed unreliable: verdict from speed-free evidence"
 """The warning of every verdict decided without a reliable speed (what decided follows it)."""
 
@@ -2564,7 +2689,10 @@ def classify_speed_free(feat: RattleFeatures, evidence: SpeedFreeEvidence, *,
       once-per-cycle tick (slower): "periodic_non_engine";
     - impacts in fewer than ``SPARSE_OCCUPANCY`` of the periods: "sparse";
     - one impulse per period repeating within a fraction of a per cent through one narrow resonance
-      (:func:`repeating_tick`): "tick".
+      (:func:`repeating_tick`): "tick";
+    - impulses of some cylinders only, one per period, counted over the engine cycle on the own period
+      (:func:`own_cycle_tick`, :func:`own_cycle_slots`: the share and the level of :func:`camshaft_tick`, on every
+      firing period the own period may stand for): "tick".
 
     What remains is weighed by the speed-free model (``reason`` "speed_free").  ``locked`` stays
     None: the lock to the firing needs the firing, and a train's lock to its own period is not it.
@@ -2604,6 +2732,14 @@ def classify_speed_free(feat: RattleFeatures, evidence: SpeedFreeEvidence, *,
     elif repeating_tick(feat):
         prob, reason = min(prob, TICK_PROB_CAP), "tick"
         notes[0] += f": {_tick_note(feat)} (periods of their own periodicity, {fo_txt})"
+    elif own_cycle_tick(feat, evidence):
+        prob, reason = min(prob, TICK_PROB_CAP), "tick"
+        notes[0] += (f": impulses of some cylinders only ({feat.n_impacts} impacts, "
+                     f"{100 * evidence.own_cycle_slot_fraction:.0f} % of them in half of the engine cycle's firing "
+                     f"periods, p = {evidence.own_cycle_slot_p:.2g} against impacts in every firing period found in "
+                     f"part, their own period {fo_txt} read as the firing period, or two or half of one): "
+                     f"a valve train or some cylinders' combustion, injection or ignition, not neutral gear rattle "
+                     f"(which every firing drives)")
     else:
         notes[0] += (f": {feat.n_impacts} impacts ({feat.impacts_per_s:.3g} per s) with their own periodicity "
                      f"{fo_txt} (a firing period candidate: {evidence.firing_rpm:.0f} rpm for the engine layout, or "

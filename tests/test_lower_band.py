@@ -277,7 +277,6 @@ def _free(y, monkeypatch, fs=FS):
         return track, False, w
 
     monkeypatch.setattr(P, "_speed_track", unreliable)
-    monkeypatch.setattr(P, "LOW_BAND_SPEED_FREE", True)  # off by default (its docstring): these tests judge it on
     r = analyze_array(y, fs, with_orders=False)
     monkeypatch.setattr(P, "_speed_track", orig)
     assert not r.extra["speed_reliable"]
@@ -389,7 +388,6 @@ def test_render_onto_the_rigsofrods_idle_without_a_reliable_speed(real_data, tmp
     from rattlediag.jobs.onto import render_onto
 
     rec = real_data / "rigsofrods_diesel" / "default_diesel_idle.wav"
-    monkeypatch.setattr(P, "LOW_BAND_SPEED_FREE", True)
     x, fs = read_signal(rec)
     r = analyze_array(x, fs, with_orders=False)
     assert not r.extra["speed_reliable"] and not r.verdict.detected
@@ -423,36 +421,175 @@ def test_without_a_speed_the_own_period_is_no_longer_than_a_firing_period(rng, m
     assert _free(x, monkeypatch)[1]["impact_band_Hz"] == list(LOW)
 
 
-def _bearing_train(rng, f_defect=160.0, f_shaft=29.95, snr_db=12.0):
-    """An inner-race-like bearing train: impulses at ``f_defect`` with 1 % slip, amplitude-modulated at the shaft rate
-    (the load zone), through the 450 Hz stage, ``snr_db`` over the background in 250-1600 Hz (the session-10
+def _bearing_train(rng, f_defect=160.0, f_shaft=29.95, snr_db=12.0, slip=0.01, f_stage=450.0, am=1.0, dur=DUR):
+    """An inner-race-like bearing train: impulses at ``f_defect`` with ``slip`` (each interval scattered by it),
+    amplitude-modulated at the shaft rate (the load zone; ``am`` 0: an outer race's unmodulated train), through a
+    second-order stage at ``f_stage`` (damping 0.1), ``snr_db`` over the background in 250-1600 Hz (the session-10
     review's case B1)."""
-    from scipy.signal import lfilter
+    from scipy.signal import bilinear, lfilter
 
-    n = int(FS * DUR)
-    t = np.cumsum((1.0 / f_defect) * (1.0 + 0.01 * rng.standard_normal(int(DUR * f_defect) + 10)))
-    t = t[t < DUR - 0.05]
+    n = int(FS * dur)
+    t = np.cumsum((1.0 / f_defect) * (1.0 + slip * rng.standard_normal(int(dur * f_defect) + 10)))
+    t = t[t < dur - 0.05]
     imp = np.zeros(n)
-    np.add.at(imp, (t * FS).astype(int), rng.lognormal(0.0, 0.2, t.size) * (1 + np.cos(2 * np.pi * f_shaft * t)) ** 2)
-    x = lfilter(*_stage(), imp)
+    amp = rng.lognormal(0.0, 0.2, t.size) * (1 + am * np.cos(2 * np.pi * f_shaft * t)) ** 2 + 1e-3
+    np.add.at(imp, (t * FS).astype(int), amp)
+    wb = 2 * math.pi * f_stage
+    x = lfilter(*bilinear([wb**2], [1.0, 0.2 * wb, wb**2], FS), imp)
     bg = _background(n, rng)
     return x + bg * math.sqrt(_ms(LOW, x) / _ms(LOW, bg) / 10 ** (snr_db / 10))
 
 
-def test_without_a_speed_the_lower_band_is_off_by_default(rng, monkeypatch):
-    """The speed-free lower band is off (pipeline.LOW_BAND_SPEED_FREE): a bearing-like train through a stage, its own
-    period the shaft's (a plausible "898 rpm" firing), is judged in the impact band, never rattle."""
-    x = _bearing_train(rng)
-    orig = P._speed_track
-    monkeypatch.setattr(P, "_speed_track", lambda *a, **k: (orig(*a, **k)[0], False, orig(*a, **k)[2]))
-    r = analyze_array(x, FS, with_orders=False)
-    assert not r.extra["speed_reliable"] and r.to_dict()["rattle"]["evidence"] == "speed_free"
-    assert r.impulsiveness["impact_band_Hz"] == list(HIGH) and not r.verdict.detected
+@pytest.mark.parametrize("f_defect", [160.0, 200.0])
+def test_without_a_speed_the_lower_band_sets_a_bearing_train_aside(f_defect, rng, monkeypatch):
+    """A bearing's defect impacts (160 or 200 Hz, 1 % slip) amplitude-modulated at a 29.95 Hz shaft, through the
+    450 Hz stage: the louder impulses of each load zone are the lower band's events, periodic at the shaft (a
+    plausible "898 rpm" firing period, filled in most periods, with an impact's shape).  But their intervals are
+    whole numbers of defect periods (5 or 6), within the slip: a grid far faster than any firing, which a rattle's
+    flights do not keep.  The band is not taken and the record is no rattle; without the grid test it would be
+    taken (the session-10 review's B1: rattle, p 0.95)."""
+    from rattlediag.analysis import rattle as R
+
+    x = _bearing_train(rng, f_defect)
+    r, doc = _free(x, monkeypatch)
+    assert doc["impact_band_Hz"] == list(HIGH) and not r.verdict.detected
+    monkeypatch.setattr(R, "GRID_MAX_SCATTER", -1.0)
+    r, doc = _free(x, monkeypatch)
+    assert doc["impact_band_Hz"] == list(LOW)
+    assert abs(r.extra["speed_free"][1].rate_Hz / 29.95 - 1.0) < 0.02
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "known limit, why the speed-free lower band is off (pipeline.LOW_BAND_SPEED_FREE): its own-period gates take a "
-    "bearing-like train amplitude-modulated at a shaft rate for rattle (session-10 review B1)"))
-def test_without_a_speed_the_lower_band_sets_a_bearing_train_aside(rng, monkeypatch):
-    r, doc = _free(_bearing_train(rng), monkeypatch)
+def test_without_a_speed_an_unmodulated_defect_train_is_set_aside(rng, monkeypatch):
+    """An outer-race-like train, 85 Hz with 1 % slip through a 650 Hz stage, unmodulated: its own rate is the defect
+    rate, an idling engine's only as twice a 1275 rpm firing rate (a double-sided rattle), and its events fall one per
+    period at nearly constant spacing.  Read on that grid it is set aside; without the grid test it is taken."""
+    from rattlediag.analysis import rattle as R
+
+    x = _bearing_train(rng, 85.0, snr_db=6.0, f_stage=650.0, am=0.0)
+    r, doc = _free(x, monkeypatch)
+    assert doc["impact_band_Hz"] == list(HIGH) and not r.verdict.detected
+    monkeypatch.setattr(R, "GRID_MAX_SCATTER", -1.0)
+    r, doc = _free(x, monkeypatch)
+    assert doc["impact_band_Hz"] == list(LOW)
+    assert abs(r.extra["speed_free"][1].rate_Hz / 85.0 - 1.0) < 0.02
+
+
+def test_a_fast_grid_is_a_defect_trains_not_a_rattles(rng, monkeypatch):
+    """rattle.fast_grid_train on instants of known structure.  A defect train at 160 Hz with 1 or 2 % slip, of which
+    the loudest impulse of each 29.95 Hz load zone is heard (intervals of 5 or 6 defect periods), is on its grid.
+    Rattle-like instants, one impact near each firing (26.67 Hz) with 3 % flight scatter and a bounce 1-3 ms after a
+    third of them, are on no grid of 50-400 Hz.  One impulse per own period, strictly periodic, fits any grid: it is
+    no evidence of one (the own-period comparison, :data:`rattlediag.analysis.rattle.GRID_OWN_RATIO`)."""
+    from rattlediag.analysis import rattle as R
+
+    f_shaft, f_d, dur = 29.95, 160.0, 8.0
+    for slip in (0.01, 0.02):
+        t = np.cumsum((1.0 / f_d) * (1.0 + slip * rng.standard_normal(int(dur * f_d))))
+        zone = np.floor(t * f_shaft)
+        a = rng.lognormal(0.0, 0.2, t.size) * (1 + np.cos(2 * np.pi * f_shaft * t)) ** 2
+        keep = np.array([np.flatnonzero(zone == z)[np.argmax(a[zone == z])] for z in np.unique(zone)])
+        assert R.fast_grid_train(t[keep], f_d, f_shaft)
+    u = np.arange(int(dur * F_FIRE)) + 0.3 + 0.03 * rng.standard_normal(int(dur * F_FIRE))
+    t = u / F_FIRE
+    t = np.sort(np.concatenate([t, t[::3] + rng.uniform(1e-3, 3e-3, t[::3].size)]))
+    assert not any(R.fast_grid_train(t, f, F_FIRE) for f in np.arange(50.0, 400.0, 1.7))
+    t = (np.arange(240) + 0.003 * rng.standard_normal(240)) / f_shaft
+    assert not R.fast_grid_train(t, 5.04 * f_shaft, f_shaft)  # 5.04: no multiple of the own rate, near one
+    monkeypatch.setattr(R, "GRID_OWN_RATIO", math.inf)
+    assert R.fast_grid_train(t, 5.04 * f_shaft, f_shaft)
+
+
+def _interleaved(rng, f_b=23.3, jitter_b=0.3, jitter_a=0.3, snr_db=6.0):
+    """Two click trains through the 450 Hz stage: A once per firing (26.67 Hz) at 0.3 of its period, B at an unrelated
+    ``f_b`` (a fuel pump, an auxiliary) at 0.6 of its own, each with its timing jitter [deg of its period], amplitude
+    lognormal 0.3, ``snr_db`` over the background in 250-1600 Hz; also the instants of each."""
+    from scipy.signal import lfilter
+
+    n = int(FS * DUR)
+
+    def train(f, jit, ph):
+        m = int(DUR * f)
+        u = np.arange(m) + ph + rng.normal(0.0, jit / 180.0, m)
+        return u[(u > 0.5) & (u < DUR * f - 1)] / f
+
+    ta, tb = train(F_FIRE, jitter_a, 0.3), train(f_b, jitter_b, 0.6)
+    t = np.concatenate([ta, tb])
+    imp = np.zeros(n)
+    np.add.at(imp, (t * FS).astype(int), rng.lognormal(0.0, 0.3, t.size))
+    x = lfilter(*_stage(), imp)
+    bg = _background(n, rng)
+    return x + bg * math.sqrt(_ms(LOW, x) / _ms(LOW, bg) / 10 ** (snr_db / 10)), ta, tb
+
+
+def _own_period_events(x):
+    """The lower band of ``x``, its events, its envelope and their own rate, as the speed-free path finds them."""
+    from rattlediag.analysis import rattle as R
+
+    low = P._low_band_inputs(*_pass_and_plan(x))
+    ev = R.lower_band_events(low, F_FIRE)
+    return low, ev, np.asarray(low.env), R.speed_free_features(low, lower_band=True, events_at=ev)[1].rate_Hz
+
+
+def _nearest(t, ref):
+    return np.min(np.abs(t[:, None] - ref[None, :]), axis=1)
+
+
+@pytest.mark.parametrize("f_b", [23.3, 31.1])
+def test_without_a_speed_two_interleaved_commanded_trains_are_set_aside(f_b, rng, monkeypatch):
+    """An injector's clicks once per firing and a pump's at an unrelated rate, each repeating within 0.3 deg: judged
+    as one set on the own period, each train's events break the other's second differences, and a pulse of one
+    ringing into the other's shifts its peak.  Peeled off train by train (the own period's phase cluster, then the
+    rest on its own periodicity) both are commanded: the record stays in the impact band, no rattle.  Judged all or
+    nothing, as before, the band is taken (the session-10 review's B2: rattle in 21 of 30)."""
+    from rattlediag.analysis import rattle as R
+
+    x, ta, tb = _interleaved(rng, f_b)
+    low, ev, env, f_own = _own_period_events(x)
+    assert min(abs(f_own / F_FIRE - 1.0), abs(f_own / f_b - 1.0)) < 0.02  # the own period is one train's
+    assert not R.own_period_commanded(env, ev, f_own, low.fs_env)  # as one train it is not commanded
+    assert R.commanded_events(env, ev, f_own, low.fs_env).mean() > 0.75  # each train's events, as heard
+    r, doc = _free(x, monkeypatch)
+    assert doc["impact_band_Hz"] == list(HIGH) and not r.verdict.detected
+    monkeypatch.setattr(R, "COMMANDED_MAX_TRAINS", 0)
+    assert _free(x, monkeypatch)[1]["impact_band_Hz"] == list(LOW)
+
+
+def test_peeling_a_commanded_train_keeps_the_scattered_one(rng):
+    """Clicks once per firing scattering by 4 deg (a loose gear's flights) beside a pump's commanded clicks at 23.3
+    Hz (0.3 deg): the commanded train is set aside and the scattered one is kept, where judging the set as one
+    would keep both."""
+    from rattlediag.analysis import rattle as R
+
+    x, ta, tb = _interleaved(rng, 23.3, jitter_a=4.0)
+    low, ev, env, f_own = _own_period_events(x)
+    t = R._peak_positions(env, ev) / low.fs_env
+    mask = R.commanded_events(env, ev, f_own, low.fs_env)
+    of_a = _nearest(t, ta) < _nearest(t, tb)
+    assert of_a.sum() > 50 and (~of_a).sum() > 50
+    assert mask[~of_a].mean() > 0.7 and mask[of_a].mean() < 0.1
+
+
+@pytest.mark.real_data
+def test_a_bearing_train_over_the_real_diesel_idle_is_no_rattle(real_data):
+    """The session-10 review's real case: the rigsofrods diesel idle (its tacholess speed not reliable by itself),
+    resampled to 16 kHz and tiled to two minutes (each 4-s tile with a random sign and shift), with a bearing train
+    amplitude-modulated at a 29.95 Hz shaft added 12 dB over it in 250-1600 Hz: the speed is found unreliable, and
+    the record is no rattle (before the grid test: rattle, p 0.94)."""
+    from scipy.signal import resample_poly
+
+    from rattlediag.analysis.io import read_signal
+
+    x0, fs0 = read_signal(real_data / "rigsofrods_diesel" / "default_diesel_idle.wav")
+    x0 = resample_poly(np.asarray(x0, dtype=float), 160, 441) if fs0 == 44100 else x0
+    assert fs0 in (44100, FS)
+    rng = np.random.default_rng(7)
+    n = int(FS * 120.0)
+    tiles = []
+    while sum(t.size for t in tiles) < n:
+        tiles.append(np.roll(x0, int(rng.integers(x0.size))) * rng.choice([-1, 1]))
+    bg = np.concatenate(tiles)[:n]
+    x = _bearing_train(np.random.default_rng(12), snr_db=np.inf, dur=120.0)
+    y = x + bg * math.sqrt(_ms(LOW, x) / _ms(LOW, bg) / 10 ** 1.2)
+    r = analyze_array(y, FS, with_orders=False)
+    assert not r.extra["speed_reliable"]
     assert not r.verdict.detected

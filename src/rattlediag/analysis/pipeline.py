@@ -459,16 +459,15 @@ periods or more: twice the most the real idle recordings here give without rattl
 the impact band), so the record's impulses are heard where the impacts' housing modes are.  It saves the lower
 band's 0.1 s per 2 minutes at 16 kHz on such records (benchmarks/bench_analyze.py: its rattle holds impacts in 0.46
 of the periods in the impact band, 2824 against 1555 in the lower band)."""
-LOW_BAND_SPEED_FREE = False
-"""Judge the lower band on the speed-free path too (without a reliable speed, :func:`_choose_band_speed_free`).  Off:
-the review of session 10 (two blocking findings, speed taken as unreliable, 16 kHz) found impulse trains that are
-not rattle read as rattle there, and no gate yet that sets them aside without losing the rattle: a bearing-like train
-(160 Hz amplitude-modulated at a 29.95 Hz shaft, through a 450 Hz stage) over the real rigsofrods idle tiled to two
-minutes read "rattle p 0.94" (its own period the shaft's, a plausible "898 rpm"); impulses at 85-200 Hz with 1 %
-slip, 15 of 56 detected (none without the lower band); an injector's and a pump's commanded click trains interleaved
-(0.3 deg each), 21-22 of 30 detected, because the commanded-train test judges the events as one train on one own
-period.  On, the default rattle rendered onto the rigsofrods idle is found 4 of 8 times (off: 1 of 8;
-benchmarks/onto_roundtrip.py).  docs/physics.md#lower-band-without-a-speed."""
+LOW_BAND_SPEED_FREE = True
+"""Judge the lower band on the speed-free path too (without a reliable speed, :func:`_choose_band_speed_free`).  Off
+in session 10, whose review found impulse trains that are not rattle read as rattle there (16 kHz, speed taken as
+unreliable): a bearing-like train (160 Hz amplitude-modulated at a 29.95 Hz shaft) over the real rigsofrods idle
+tiled to two minutes "rattle p 0.94", impulses at 85-200 Hz with 1 % slip 14 of 56, an injector's and a pump's
+commanded click trains interleaved 21 of 30.  On since session 11, with the two tests that set them aside: the fast
+grid of a bearing's defect impacts (:func:`_bearing_like`) and a commanded-train test per train
+(:func:`rattlediag.analysis.rattle.commanded_events`); measured after: 0 of 32, 0 of 24, the real case no rattle,
+the impact model's rattle found as before (docs/physics.md#lower-band-without-a-speed)."""
 LOW_BAND_OWN_PERIOD_FIRINGS = (1.0, 0.5)
 """Without a reliable speed the lower band's own period must be a firing period of an idling engine, or half of one
 (the rate read as the firing rate, or as twice it: :data:`rattlediag.analysis.rattle.NEUTRAL_RATTLE_RPM`), not two
@@ -859,10 +858,9 @@ def _rattle_stage(ps: _Pass, plan: _Plan, track: RpmTrack, reliable: bool, layou
                 free_low = _choose_band_speed_free(free, low, layout)
                 if free_low is not None:
                     free = free_low[:2]
-                    if not reliable:  # the features beside the verdict: of its band, on the impacts it found
-                        features, band_used = rattle_features(
-                            low, th[:ml], r_low[0:ml:64], cylinders=layout.cylinders, strokes=layout.strokes,
-                            lower_band=True, impacts_at=free_low[2]), low.band_hz
+                    if not reliable:  # the features beside the verdict: of its band and impacts, on their own
+                        # period (not on the unreliable speed's crank angle, which nothing here may use as known)
+                        features, band_used = free_low[0], low.band_hz
             del low
     est = float(np.median(track.rpm)) if track.source == "estimated" and track.rpm.size else None
     if reliable:
@@ -933,10 +931,28 @@ def _choose_band_speed_free(free, low: RattleInputs, layout: EngineLayout):
     lo, hi = R.NEUTRAL_RATTLE_RPM
     if not (ev.periodic and any(lo <= k * ev.firing_rpm <= hi for k in LOW_BAND_OWN_PERIOD_FIRINGS)):
         return None
+    if _bearing_like(low, ev0, ev):
+        return None
     if (not _low_band_enough(f_low.n_impacts, free[0].n_impacts) or f_low.firing_occupancy < LOW_BAND_MIN_OCCUPANCY
             or not _low_band_shaped(low, pk)):
         return None
     return f_low, ev, pk
+
+
+def _bearing_like(low: RattleInputs, ev0: np.ndarray, ev) -> bool:
+    """Whether the lower band's events ``ev0`` are a fast train on a grid (:func:`rattlediag.analysis.rattle.
+    fast_grid_train`), as a rolling-element bearing's defect impacts are: at their periodicity faster than the own
+    period that is no multiple of it (``ev.non_harmonic_Hz``, above 1.5 ``ev.rate_Hz``: a defect rate whose impulses
+    are grouped at a shaft's), or at the own rate itself where it is an idling engine's only as twice the firing rate
+    (a defect rate read as a double-sided rattle, the 0.5 of :data:`LOW_BAND_OWN_PERIOD_FIRINGS`).  A rattle's
+    impacts are clustered at crank phases with their flights' scatter, one firing period to the next, on no faster
+    grid (docs/physics.md#lower-band-without-a-speed)."""
+    from .rattle import NEUTRAL_RATTLE_RPM, _peak_positions, fast_grid_train
+
+    t = _peak_positions(np.asarray(low.env), np.asarray(ev0, dtype=int)) / low.fs_env
+    if ev.non_harmonic_Hz >= 1.5 * ev.rate_Hz and fast_grid_train(t, ev.non_harmonic_Hz, ev.rate_Hz):
+        return True
+    return bool(ev.firing_rpm > NEUTRAL_RATTLE_RPM[1] and fast_grid_train(t, ev.rate_Hz, ev.rate_Hz))
 
 
 def _order_stage(ps: _Pass, plan: _Plan, track: RpmTrack, th, r_low, layout: EngineLayout, *, orders_vk,

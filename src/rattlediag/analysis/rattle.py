@@ -490,7 +490,8 @@ def lowpass_profile(excess: np.ndarray) -> np.ndarray:
             & (capped[:, -1] >= IMPACT_LOWPASS_TOP_DB))
 
 
-def commanded_train(u: np.ndarray, cylinders: int = 1, firing_period_deg: float = 180.0) -> bool:
+def commanded_train(u: np.ndarray, cylinders: int = 1, firing_period_deg: float = 180.0,
+                    quantile: float = 0.5) -> bool:
     """Whether events at crank angles ``u`` [firing periods, increasing] repeat as one commanded train: their timing
     scatter (:func:`timing_scatter`, second differences: free of the speed and of its error) is at most
     :data:`COMMANDED_SCATTER_DEG`, counted from firing to firing or from engine cycle to engine cycle (``cylinders``
@@ -498,14 +499,15 @@ def commanded_train(u: np.ndarray, cylinders: int = 1, firing_period_deg: float 
     :data:`COMMANDED_MIN_TRIPLES` triples.
 
     The train is judged as a whole: one detected in part (faint events, a misfire) is as commanded as a whole one.
-    ``firing_period_deg``: the firing period in crank degrees (720 / N four-stroke, 360 / N two-stroke).
+    ``firing_period_deg``: the firing period in crank degrees (720 / N four-stroke, 360 / N two-stroke);
+    ``quantile``: of :func:`timing_scatter`.
     """
     u = np.sort(np.asarray(u, dtype=float))
     if u.size < 3:
         return False
     units = sorted({1, max(1, int(cylinders))})
     for unit in units:
-        s, n = timing_scatter(u / unit)
+        s, n = timing_scatter(u / unit, quantile)
         if n >= COMMANDED_MIN_TRIPLES and s * unit * firing_period_deg <= COMMANDED_SCATTER_DEG:
             return True
     return False
@@ -964,7 +966,7 @@ variances of ``ln s`` from ``n`` triples (about ``1.35 / n``: the median absolut
 across sources (about 0.8^2: ``s`` spans 0.3-4 %), as a normal prior on ``ln s`` would weigh it."""
 
 
-def timing_scatter(u: np.ndarray) -> tuple[float, int]:
+def timing_scatter(u: np.ndarray, quantile: float = 0.5) -> tuple[float, int]:
     """Cycle-to-cycle timing scatter of repeating impacts, free of the speed: ``(scatter [firing periods], triples)``.
 
     ``u`` are the impact instants as crank angle in firing periods (increasing).  For each impact ``i`` the next
@@ -974,7 +976,8 @@ def timing_scatter(u: np.ndarray) -> tuple[float, int]:
     event whatever the speed and its error (a constant speed error scales both intervals alike; a speed that changes
     smoothly cancels to second order), and has the variance ``s^2 (1/m1^2 + 1/m2^2 + (1/m1 + 1/m2)^2)`` for
     instants that scatter independently by ``s`` around their phase.  ``s`` is estimated robustly (1.4826 times
-    the median of ``|d|`` normalised: ``d`` is centred on zero) and, in logs, shrunk towards :data:`TIMING_SCATTER_REF`
+    the median of ``|d|`` normalised: ``d`` is centred on zero; or the ``quantile`` of ``|d|`` over a normal's, the
+    more robust to a share of corrupted instants the lower) and, in logs, shrunk towards :data:`TIMING_SCATTER_REF`
     with the weight :data:`TIMING_SCATTER_PRIOR_TRIPLES` (none: the reference).
 
     Physics (docs/physics.md#rattle-features): a loose gear crosses its backlash in a free flight whose duration
@@ -985,6 +988,8 @@ def timing_scatter(u: np.ndarray) -> tuple[float, int]:
     ----------
     u : ndarray
         Impact instants as crank angle in firing periods [firing periods], increasing.
+    quantile : float
+        The quantile of ``|d|`` the scatter is read from [-] (0.5: the median).
 
     Returns
     -------
@@ -1017,10 +1022,21 @@ def timing_scatter(u: np.ndarray) -> tuple[float, int]:
         d = ((u[k] - u[j]) / m2 - (u[j] - u[i]) / m1) / np.sqrt(1 / m1 ** 2 + 1 / m2 ** 2 + (1 / m1 + 1 / m2) ** 2)
         n = int(d.size)
         if n:
-            s_hat = max(1.4826 * float(np.median(np.abs(d))), 1e-5)  # d is centred on 0 for any periodic event
+            # d is centred on 0 for any periodic event
+            if quantile == 0.5:
+                s_hat = max(1.4826 * float(np.median(np.abs(d))), 1e-5)
+            else:
+                s_hat = max(float(np.quantile(np.abs(d), quantile)) / _half_normal_quantile(quantile), 1e-5)
             w = TIMING_SCATTER_PRIOR_TRIPLES
             s = math.exp((n * math.log(s_hat) + w * math.log(TIMING_SCATTER_REF)) / (n + w))
     return float(s), n
+
+
+def _half_normal_quantile(q: float) -> float:
+    """The ``q`` quantile of ``|Z|``, Z standard normal."""
+    from scipy.special import ndtri
+
+    return float(ndtri(0.5 + 0.5 * q))
 
 
 def _peak_positions(env: np.ndarray, pk: np.ndarray) -> np.ndarray:
@@ -1300,7 +1316,7 @@ period, a two-event pattern read on half its period mixes its two intervals."""
 
 
 def own_period_commanded(env: np.ndarray, ev: np.ndarray, f_own: float, fs_env: float, cylinders: int = 4,
-                         strokes: int = 4) -> bool:
+                         strokes: int = 4, quantile: float = 0.5) -> bool:
     """Whether the events at envelope samples ``ev`` repeat as one commanded train (:func:`commanded_train`) on the
     period of their own rate ``f_own`` [Hz] read as the firing period, without any engine speed.
 
@@ -1310,7 +1326,8 @@ def own_period_commanded(env: np.ndarray, ev: np.ndarray, f_own: float, fs_env: 
     ``k`` of them (k up to :data:`PATTERN_MAX_PERIODS`) where the events repeat there with under
     :data:`PATTERN_JITTER_RATIO` of the timing jitter [s] they show on the own period.  The commanded scatter
     (:data:`COMMANDED_SCATTER_DEG`) is taken on that period as the firing period (720 / cylinders deg CA for a
-    four-stroke): a period read too long (a sub-multiple of the train's rate) finds a train the more commanded."""
+    four-stroke): a period read too long (a sub-multiple of the train's rate) finds a train the more commanded.
+    ``quantile``: of the second differences (:func:`timing_scatter`)."""
     ev = np.asarray(ev, dtype=int)
     if ev.size < 3 or not f_own > 0:
         return False
@@ -1322,13 +1339,151 @@ def own_period_commanded(env: np.ndarray, ev: np.ndarray, f_own: float, fs_env: 
         u_k, jit = [], []
         for k in range(1, PATTERN_MAX_PERIODS + 1):
             u = _firing_cycles_at(pos, own_period_phase(t, f_own / k, n, fs_env), 1.0)
-            s, tri = timing_scatter(u)
+            s, tri = timing_scatter(u, quantile)
             u_k.append(u)
             jit.append(s * k / f_own if tri >= COMMANDED_MIN_TRIPLES else math.inf)
         k = next((k for k in range(2, PATTERN_MAX_PERIODS + 1) if jit[k - 1] <= PATTERN_JITTER_RATIO * jit[0]), 1)
-        if commanded_train(u_k[k - 1], cylinders, 360.0 / fo):
+        if commanded_train(u_k[k - 1], cylinders, 360.0 / fo, quantile):
             return True
     return False
+
+
+COMMANDED_CLUSTER_PERIODS = 0.05
+"""Half-width of a phase cluster on the own period [own periods] whose events are judged as one train by
+:func:`commanded_events` (18 deg CA on a four-cylinder firing period): a commanded train repeats within a fraction of
+a degree and falls whole inside it, while the instants of scattered impacts cut to it still read a timing scatter of
+about ``2 x 0.05 / sqrt(12)`` of a period (5 deg CA), five times :data:`COMMANDED_SCATTER_DEG`."""
+COMMANDED_CLUSTER_QUANTILE = 0.25
+"""The quantile of the second differences a cluster's timing scatter is read from (:func:`commanded_events`,
+:func:`timing_scatter`): where two trains interleave, a pulse of one rings into the other's (the 450 Hz stage rings
+for 3.5 ms) and shifts its peak, so a quarter or more of a commanded train's instants are corrupted; the lower
+quartile reads a normal scatter as the median does and holds under them."""
+COMMANDED_MAX_TRAINS = 3
+"""Commanded trains :func:`commanded_events` peels off at most (an injector, a pump, an auxiliary)."""
+
+
+def commanded_events(env: np.ndarray, ev: np.ndarray, f_own: float, fs_env: float, cylinders: int = 4,
+                     strokes: int = 4, min_left: int = 10) -> np.ndarray:
+    """Which of the events at envelope samples ``ev`` belong to a commanded train, without any engine speed: a mask.
+
+    All of them when they repeat as one train on their own rate ``f_own`` [Hz] (:func:`own_period_commanded`).  Else
+    the trains are peeled off one by one (up to :data:`COMMANDED_MAX_TRAINS`): the events of the own period's phase
+    cluster (within :data:`COMMANDED_CLUSTER_PERIODS` of its centre, where :func:`own_period_phase` puts it) are
+    judged as one train (their scatter read from the :data:`COMMANDED_CLUSTER_QUANTILE` of the second differences);
+    when commanded they are set aside and the events left, while at least ``min_left``, are judged again on their
+    own periodicity (:func:`impact_periodicity`).  When not, the events outside the cluster are, on theirs where it is
+    no multiple or sub-multiple of the own rate (another train's: the one that stands in the gaps of the first's
+    cluster); when that train is commanded it is set aside and the first judged again.  Two commanded trains at
+    unrelated rates (an injector's and a fuel pump's clicks) break each other's second differences when judged as
+    one set; each is commanded on its own period.  Scattered impacts cut to a cluster stay scattered
+    (:data:`COMMANDED_CLUSTER_PERIODS`)."""
+    ev = np.asarray(ev, dtype=int)
+    mask = np.zeros(ev.size, dtype=bool)
+    if ev.size < 3 or not f_own > 0:
+        return mask
+    if own_period_commanded(env, ev, f_own, fs_env, cylinders, strokes):
+        mask[:] = True
+        return mask
+    env = np.asarray(env)
+    n = env.size
+    t_all = _peak_positions(env, ev) / fs_env
+    f_rng = (OWN_PERIOD_RANGE_HZ[0], min(OWN_PERIOD_RANGE_HZ[1], 0.45 * fs_env))
+
+    def cluster(idx: np.ndarray, f: float) -> tuple[np.ndarray, bool]:
+        ph = np.asarray(own_period_phase(t_all[idx], f, n, fs_env)[ev[idx]], dtype=float)
+        cl = idx[np.abs(np.angle(np.exp(1j * (ph - math.pi)))) <= 2 * math.pi * COMMANDED_CLUSTER_PERIODS]
+        return cl, bool(cl.size >= 3 and own_period_commanded(env, ev[cl], f, fs_env, cylinders, strokes,
+                                                              COMMANDED_CLUSTER_QUANTILE))
+
+    f = float(f_own)
+    for _ in range(COMMANDED_MAX_TRAINS):
+        left = np.flatnonzero(~mask)
+        cl, commanded = cluster(left, f)
+        if not commanded:
+            rest = np.setdiff1d(left, cl)
+            f_b = impact_periodicity(t_all[rest], f_min=f_rng[0], f_max=f_rng[1])[0] if rest.size >= min_left else 0.0
+            q = max(f_b, f) / min(f_b, f) if f_b > 0 else 1.0
+            if not (f_b > 0 and abs(q - round(q)) > 0.03 * round(q)):
+                break
+            cl, commanded = cluster(rest, f_b)
+            if not commanded:
+                break
+            mask[cl] = True  # the other train; the first is judged again without it
+            continue
+        mask[cl] = True
+        left = np.flatnonzero(~mask)
+        if left.size < max(min_left, 8):
+            break
+        f = impact_periodicity(t_all[left], f_min=f_rng[0], f_max=f_rng[1])[0]
+        if not f > 0:
+            break
+    return mask
+
+
+GRID_MAX_SCATTER = 0.08
+"""Robust scatter [periods of the fast rate] at or under which consecutive intervals of the lower band's events are
+whole multiples of a fast period (:func:`fast_grid_train`): a rolling-element bearing's impacts repeat at its
+defect rate with a slip of 1-2 % per interval, so an interval of m defect periods scatters by about
+``0.01-0.02 sqrt(m)`` (0.02-0.045 at the 5-6 periods of a shaft's load zone), while intervals that are not
+quantised there scatter uniformly (0.37).  Measured (session 11, speed taken as unreliable, 16 kHz, 6 dB): the
+bearing-like trains the lower band took 0.036-0.071; the impact model's rattle, drag 0.02-0.03 N m, 700-850 rpm,
+at its non-harmonic rate 0.12-0.44."""
+GRID_MAX_OWN_PERIODS = 4
+"""Consecutive intervals of at most this many own periods are judged on the fast grid (:func:`fast_grid_train`): an
+impulse missed in up to three shaft periods in between, as :data:`TIMING_SCATTER_MAX_PERIODS`."""
+GRID_MIN_SHARE = 0.8
+"""Share of the consecutive intervals that must be judged on the fast grid (:data:`GRID_MAX_OWN_PERIODS`) [-]: a train
+whose events are one per defect period or one per shaft period is nearly all such intervals."""
+GRID_OWN_RATIO = 0.5
+"""The fast grid must time the intervals at most this fraction [-] of the scatter [s] they show on the own period
+(:func:`fast_grid_train`): impulses grouped at a shaft rate fall on the defect rate's grid within a fraction of a
+millisecond but on the shaft period's within a defect period; a constant interval (one impulse per own period)
+fits any grid alike and is no evidence of one."""
+
+
+def _interval_scatter(d: np.ndarray, f: float, m_max: float) -> tuple[float, float]:
+    """Robust scatter of the intervals ``d`` [s] about whole multiples (1..``m_max``) of the period ``1 / f`` [periods],
+    and the share of the intervals within that range."""
+    x = d * f
+    m = np.round(x)
+    k = (m >= 1) & (m <= m_max)
+    if k.sum() < 10:
+        return 1.0, float(k.mean()) if d.size else 0.0
+    return 1.4826 * float(np.median(np.abs(x[k] - m[k]))), float(k.mean())
+
+
+def fast_grid_train(t_s: np.ndarray, f_fast: float, f_own: float) -> bool:
+    """Whether impulses at ``t_s`` [s] are a fast train on a grid: one impulse per period of ``f_fast`` [Hz] at
+    most, each consecutive interval a whole number of those periods, as a rolling-element bearing's defect impacts
+    are (amplitude-modulated at a shaft rate, the louder ones heard: intervals of 5 or 6 defect periods), not a
+    rattle's flights, which scatter freely between the firings that drive them.
+
+    The intervals of at most :data:`GRID_MAX_OWN_PERIODS` own periods (``f_own`` [Hz], the train's own rate; all of
+    them when ``f_fast`` is the own rate) must be :data:`GRID_MIN_SHARE` of all, scatter about whole multiples of
+    ``1 / f_fast`` by at most :data:`GRID_MAX_SCATTER` (``f_fast`` refined within 2 %), and, where ``f_fast`` is not
+    the own rate, by at most :data:`GRID_OWN_RATIO` of their scatter about whole own periods, in seconds."""
+    sg, _, ff, s_own, same = _grid_fit(t_s, f_fast, f_own)
+    if not sg <= GRID_MAX_SCATTER:
+        return False
+    return bool(same or sg / ff <= GRID_OWN_RATIO * s_own / f_own)
+
+
+def _grid_fit(t_s: np.ndarray, f_fast: float, f_own: float) -> tuple[float, float, float, float, bool]:
+    """:func:`fast_grid_train`'s measures: ``(scatter on the fast grid [its periods], share of the intervals judged,
+    the refined fast rate [Hz], scatter on the own period [own periods], fast rate is the own rate)``."""
+    t = np.sort(np.asarray(t_s, dtype=float))
+    if t.size < 12 or not (f_fast > 0 and f_own > 0):
+        return math.inf, 0.0, float(f_fast), 1.0, False
+    d = np.diff(t)
+    same = abs(f_fast / f_own - 1.0) < 0.02
+    m_max = math.inf if same else math.floor(GRID_MAX_OWN_PERIODS * f_fast / f_own + 0.5)
+    best = (math.inf, 0.0, float(f_fast))
+    for ff in f_fast * (1.0 + np.linspace(-0.02, 0.02, 41)):
+        sg, share = _interval_scatter(d, float(ff), m_max)
+        if share >= GRID_MIN_SHARE and sg < best[0]:
+            best = (sg, share, float(ff))
+    s_own = _interval_scatter(d, f_own, math.inf)[0]
+    return best[0], best[1], best[2], s_own, same
 
 
 @dataclass(frozen=True)
@@ -1760,9 +1915,8 @@ def speed_free_features(inp: RattleInputs, *, cylinders: int = 4, strokes: int =
     rpm = np.full(max(1, n // 64), 60.0 * f_use / fo)
     # the low-pass impacts are judged on the own period only when the three-band impacts gave one (a nominal 800 rpm
     # phase cannot tell a commanded train from a scattered one)
-    if lower_band:  # every event judged, on the own period (none without one)
-        pk = pk0 if f_self > 0 and not own_period_commanded(env, pk0, f_self, inp.fs_env, cylinders, strokes) \
-            else pk0[:0]
+    if lower_band:  # every event judged, on the own period (none without one); commanded trains set aside
+        pk = pk0[~commanded_events(env, pk0, f_self, inp.fs_env, cylinders, strokes)] if f_self > 0 else pk0[:0]
     else:
         pk = impacts(inp, fo * float(np.median(rpm)) / 60.0, psi / fo if f_self > 0 else None, cylinders=cylinders,
                      strokes=strokes)

@@ -593,3 +593,23 @@ def test_a_bearing_train_over_the_real_diesel_idle_is_no_rattle(real_data):
     r = analyze_array(y, FS, with_orders=False)
     assert not r.extra["speed_reliable"]
     assert not r.verdict.detected
+
+
+def test_without_a_speed_unequal_flanks_are_read_on_the_firing_period(rng, monkeypatch):
+    """A double-sided rattle whose flanks fall at 0.3 and 0.75 of each firing period (3 deg CA of flight scatter) is
+    most periodic at twice the firing rate, where its intervals alternate (0.9 and 1.1 half periods): an idling
+    engine's rate only as two flanks per firing, and significantly periodic at its half.  The lower band's own period
+    is the firing period (the occupancy and the cycle are read there); taken at the half period it read "1599 rpm" or
+    missed the occupancy (session-10 review S1, 4 of 6)."""
+    from rattlediag.analysis import rattle as R
+
+    with_step, without = [], []
+    for _ in range(4):
+        x, _n = _clicks(rng, 3.0)
+        with_step.append(_own_period_events(x)[3] / F_FIRE)
+        monkeypatch.setattr(R, "_double_sided_half", lambda f, *a: f)
+        without.append(_own_period_events(x)[3] / F_FIRE)
+        monkeypatch.undo()
+    at_firing = int(np.sum(np.abs(np.array(with_step) - 1.0) < 0.03))
+    assert at_firing >= 3, with_step  # one of four may stay at twice (its half not significantly periodic)
+    assert at_firing > int(np.sum(np.abs(np.array(without) - 1.0) < 0.03)), without  # more than without the step

@@ -1824,6 +1824,21 @@ def lower_band_events(inp: RattleInputs, f_fire: float) -> np.ndarray:
     return events[ring | (abrupt & ~ring & lowpass_profile(raw))]
 
 
+def _double_sided_half(f: float, t: np.ndarray, fg: np.ndarray, rg: np.ndarray, fo: float) -> float:
+    """The lower band's own rate ``f`` [Hz], or its half where ``f`` is an idling engine's only as twice the firing
+    rate (two flanks per firing, :data:`NEUTRAL_RATTLE_RPM`; ``fo`` firings per revolution) and the event times ``t``
+    [s] are significantly periodic at the half (:func:`periodicity_p`): unequal flanks, at 0.3 and 0.75 of a firing
+    period, alternate on the half period (intervals 0.9 and 1.1 of it), which the resultant ratio of the fundamental
+    step does not see (the resultant at the firing rate is ``|cos(0.45 pi)|``, 0.16 of the half period's).  The
+    occupancy and the cycle are read on the firing period.  Equal flanks (at half a period apart) and a defect train's
+    even impulses are not periodic at the half and keep ``f``."""
+    half = _refine_rate(f / 2, fg, rg)
+    if (60.0 * f / fo > NEUTRAL_RATTLE_RPM[1] and half >= OWN_PERIOD_RANGE_HZ[0]
+            and 60.0 * half / fo >= NEUTRAL_RATTLE_RPM[0] and periodicity_p(t, half) <= UNLOCKED_P):
+        return half
+    return f
+
+
 def speed_free_features(inp: RattleInputs, *, cylinders: int = 4, strokes: int = 4,
                         n_bins: int = 36, lower_band: bool = False, with_impacts: bool = False,
                         events_at: np.ndarray | None = None):
@@ -1885,13 +1900,15 @@ def speed_free_features(inp: RattleInputs, *, cylinders: int = 4, strokes: int =
         # significantly periodic there, the lowest such; else the lowest significant sub-multiple of the
         # impacts' own most periodic rate
         lo_f = OWN_PERIOD_RANGE_HZ[0]
+        r_top = r_self
         chains = ([f_line / 2, f_line] if f_line >= lo_f else [],
                   [f_self / k for k in range(OWN_PERIOD_MAX_SUBMULTIPLE, 0, -1)])
         for cands in chains:
             # each candidate refined to the impacts' most periodic rate within 3 % (an envelope line is only
             # as exact as its spectral bin)
             cands = [_refine_rate(c, fg, rg) for c in cands if c >= lo_f]
-            hit = [c for c in cands if periodicity_p(t0, c, weights=a0) * len(cands) <= UNLOCKED_P]
+            hit = [c for c in cands if periodicity_p(t0, c, weights=a0) * len(cands) <= UNLOCKED_P
+                   and (not lower_band or np.interp(c, fg, rg) >= FUNDAMENTAL_MIN_RESULTANT_RATIO * r_top)]
             if hit:
                 f_self = float(hit[0])
                 r_self = float(np.interp(f_self, fg, rg))
@@ -1910,6 +1927,9 @@ def speed_free_features(inp: RattleInputs, *, cylinders: int = 4, strokes: int =
             if hit:
                 f_self = float(hit[0])
                 r_self = float(np.interp(f_self, fg, rg))
+            f_half = _double_sided_half(f_self, t0, fg, rg, fo)
+            if f_half != f_self:
+                f_self, r_self = f_half, float(np.interp(f_half, fg, rg))
     f_use = f_self if f_self > 0 else fo * 800.0 / 60.0
     psi = own_period_phase(pk0 / inp.fs_env, f_use, n, inp.fs_env)
     rpm = np.full(max(1, n // 64), 60.0 * f_use / fo)

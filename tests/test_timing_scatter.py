@@ -186,15 +186,27 @@ def test_only_a_repeating_one_line_train_is_called_a_tick(modes, jit, expect_tic
 
 
 def test_an_unlocked_tick_train_is_not_locked_and_no_tick():
-    # a speed 2 % off smears the crank-angle phases (not locked) but leaves the second difference small: the verdict
-    # says what contradicts rattle on that speed (here the impulses repeat at 0.98 of the firing order: not an engine
-    # order) and does not also call it a tick at a commanded crank angle
+    # a speed 5 % off (beyond the scale search, R.SPEED_SCALE_SEARCH) smears the crank-angle phases (not locked) but
+    # leaves the second difference small: the verdict says what contradicts rattle on that speed (here the impulses
+    # repeat at 0.95 of the firing order: not an engine order) and does not also call it a tick at a commanded angle
+    assert R.SPEED_SCALE_SEARCH < 0.05
     x = _train_case(ONE_LINE, 0.002, 0.03, 35.0, 5)
-    r = analyze_array(x, FS, speed=SpeedSource(rpm=RPM * 1.02), with_orders=False)
+    r = analyze_array(x, FS, speed=SpeedSource(rpm=RPM * 1.05), with_orders=False)
     f, v = r.features, r.verdict
     assert f.n_impacts > 0.8 * DUR * F_FIRE and v.locked is False  # precondition: found, not locked
     assert v.reason in ("not_locked", "periodic_non_engine") and not v.detected
     assert R.repeating_tick(f) and not any("commanded crank angle" in n for n in v.notes)
+
+
+@pytest.mark.parametrize("off", [0.995, 1.004, 1.02])
+def test_a_tick_train_on_a_speed_a_little_off_is_locked_and_a_tick(off):
+    # within the scale search a small bias of the speed (0.4 % between a real diesel's strongest line and its harmonic
+    # sum, 1-2 % on a ramp) no longer smears the phases: the same train is locked and judged a tick
+    x = _train_case(ONE_LINE, 0.002, 0.03, 35.0, 5)
+    r = analyze_array(x, FS, speed=SpeedSource(rpm=RPM * off), with_orders=False)
+    f, v = r.features, r.verdict
+    assert v.locked is True and f.phase_locking_max > 0.9, f.phase_locking_max
+    assert v.reason == "tick" and not v.detected
 
 
 def test_rule_rates_need_enough_cases():

@@ -680,6 +680,111 @@ def chunked_locking(phases: np.ndarray, chunk: np.ndarray, harmonic: int = 1) ->
     return lock, p, np.angle(z) / harmonic
 
 
+SPEED_SCALE_SEARCH = 0.02
+"""The impacts' crank angle is searched over speed scales ``1 + eps``, ``|eps|`` up to this [-] (:func:`speed_scale`);
+0: the estimate as it is."""
+SPEED_SCALE_TRIALS = 3.0
+"""Effective trials per independent scale of the search (:func:`speed_scale`): the best of a continuous scan beats
+the best of its ``2 eps_max N + 1`` independent scales (an upcrossing can fall between them), and the second
+harmonic's phase drifts twice as fast.  Measured on impacts at random times (tests/test_speed_scale.py: 600 draws,
+8-16 s, 10-200 impacts, 700-1100 rpm): the lock test's false-lock rate at p <= 0.05 is 5.8 % without the search,
+12.8 % with it counting the independent scales once, 7.3 % twice, 4.3 % three times."""
+
+
+def speed_scale(theta: np.ndarray, chunk: np.ndarray, centre: np.ndarray, fo: float, firings_per_chunk: float,
+                eps_max: float | None = None) -> tuple[float, int]:
+    """The speed scale error that locks impacts best, and how many independent scales were searched.
+
+    A tacholess crank angle is the integral of an estimated speed; a bias ``eps`` of the estimate (0.4 % on a real
+    game diesel whose strongest line and harmonic sum disagree, 1-2 % on a fast ramp) drifts the firing phase by
+    ``eps N`` periods over the ``N`` firings of a chunk (:data:`PHASE_CHUNK_S`): 0.5 periods at 0.4 % and idle, which
+    smears impacts locked to the true crank angle over every phase.  Each chunk's crank angle is turned about its
+    centre, ``theta + eps (theta - centre)``, for scales ``eps`` in steps of ``1 / (4 N)`` up to ``eps_max``, and the
+    scale with the largest summed Rayleigh ``Z`` of the firing phase (first or second harmonic: single- or
+    double-sided) is kept.  Scales ``1 / N`` apart are independent tests, so ``2 eps_max N + 1`` of them were searched,
+    each worth :data:`SPEED_SCALE_TRIALS` trials (the p-values of the lock are multiplied by their product,
+    Bonferroni).
+
+    Parameters
+    ----------
+    theta : ndarray
+        Crank angle of the impacts [rad].
+    chunk : ndarray of int
+        Chunk of each impact (:func:`phase_chunks`).
+    centre : ndarray
+        Crank angle at each chunk's centre [rad].
+    fo : float
+        Firings per revolution [-].
+    firings_per_chunk : float
+        Firing periods in a chunk, ``N`` [-].
+    eps_max : float, optional
+        Largest scale error searched [-] (default :data:`SPEED_SCALE_SEARCH`).
+
+    Returns
+    -------
+    (float, int)
+        The scale error ``eps`` [-] (0 when no search), the effective number of trials of the search [-] (1 without
+        one).
+    """
+    eps_max = SPEED_SCALE_SEARCH if eps_max is None else eps_max
+    n = max(float(firings_per_chunk), 1.0)
+    k = int(math.ceil(eps_max * 4.0 * n))
+    if k < 1 or theta.size < 3:
+        return 0.0, 1
+    grid = np.arange(-k, k + 1) / (4.0 * n)
+    d = fo * (theta - centre[chunk])  # firing phase relative to the chunk centre [rad]
+    base = fo * theta
+    n_c = int(chunk.max()) + 1
+    best, best_eps = -1.0, 0.0
+    for e in grid:
+        ph = base + e * d
+        z = 0.0
+        for h in (1, 2):
+            c = np.bincount(chunk, weights=np.cos(h * ph), minlength=n_c)
+            s = np.bincount(chunk, weights=np.sin(h * ph), minlength=n_c)
+            cnt = np.maximum(np.bincount(chunk, minlength=n_c), 1)
+            z = max(z, float(np.sum((c * c + s * s) / cnt)))
+        if z > best + 1e-12 or (abs(z - best) <= 1e-12 and abs(e) < abs(best_eps)):
+            best, best_eps = z, float(e)
+    return best_eps, int(math.ceil(SPEED_SCALE_TRIALS * (2.0 * eps_max * n + 1.0)))
+
+
+def firing_lock(theta: np.ndarray, chunk: np.ndarray, centre: np.ndarray, fo: float, firings_per_chunk: float,
+                eps_max: float | None = None):
+    """The impacts' lock to the firing on the crank angle turned by the best speed scale (:func:`speed_scale`).
+
+    Parameters
+    ----------
+    theta : ndarray
+        Crank angle of the impacts [rad].
+    chunk : ndarray of int
+        Chunk of each impact (:func:`phase_chunks`).
+    centre : ndarray
+        Crank angle at each chunk's centre [rad].
+    fo : float
+        Firings per revolution [-].
+    firings_per_chunk : float
+        Firing periods in a chunk [-].
+    eps_max : float, optional
+        Largest scale error searched [-] (default :data:`SPEED_SCALE_SEARCH`).
+
+    Returns
+    -------
+    (ndarray, tuple, tuple, int)
+        The impacts' turned crank angle [rad]; :func:`chunked_locking` of the firing phase and of its second
+        harmonic (resultant, p-value, chunk phases); the number of independent scales searched (their p-values are
+        for the chosen scale: multiply by it).
+    """
+    th = np.asarray(theta, dtype=float)
+    n_scales = 1
+    if th.size >= 3:
+        centre = np.asarray(centre, dtype=float)
+        eps, n_scales = speed_scale(th, chunk, centre, fo, firings_per_chunk, eps_max)
+        th = th + eps * (th - centre[chunk])
+    phases = np.mod(fo * th, 2 * math.pi)
+    return th, chunked_locking(phases, chunk, 1), chunked_locking(phases, chunk, 2), n_scales
+
+
 def cycle_slots(theta: np.ndarray, chunk: np.ndarray, ref: np.ndarray, fo: float, strokes: int) -> tuple[float, float]:
     """How the impacts share the engine cycle's firing periods ("slots", one per cylinder): the share in the most-hit
     half of them, and the p-value of the spread if each impact fell in any slot with the same chance.
@@ -1200,10 +1305,12 @@ def rattle_features(
             acc += complex(np.sum(env[a:b] * np.exp(-1j * fo * theta_env[a:b])))
         acc2 += abs(acc) ** 2 / max(c1 - c0, 1)
     mod = float(math.sqrt(acc2 / max(env.size, 1)) / m) if m > 0 else 0.0
-    phases = np.mod(fo * theta_env[pk], 2 * math.pi)
     chunk = phase_chunks(pk / inp.fs_env, dur)
-    lock, p1, ref1 = chunked_locking(phases, chunk, 1)
-    lock2, p2, ref2 = chunked_locking(phases, chunk, 2)
+    centre = theta_env[np.minimum(((np.arange(n_chunks) + 0.5) * env.size / n_chunks).astype(int), env.size - 1)] \
+        if env.size else np.zeros(n_chunks)
+    th_pk, (lock, p1, ref1), (lock2, p2, ref2), n_scales = firing_lock(
+        theta_env[pk], chunk, centre, fo, f_fire * dur / n_chunks)
+    phases = np.mod(fo * th_pk, 2 * math.pi)
     if n_chunks > 1 and pk.size:
         # the histogram with each chunk's phases turned to the first chunk's reference (by the stronger harmonic)
         ref = ref1 if lock >= lock2 else ref2
@@ -1233,8 +1340,8 @@ def rattle_features(
     else:
         t_scatter, n_triples = timing_scatter(np.zeros(0))
     cyc_len = 2 * math.pi * (strokes / 2.0)  # one engine cycle [rad]
-    cyc_lock = chunked_locking(2 * math.pi * np.mod(theta_env[pk], cyc_len) / cyc_len, chunk)[0] if pk.size else 0.0
-    slot_share, slot_p = cycle_slots(theta_env[pk], chunk, ref1, fo, strokes) if pk.size else (0.0, 1.0)
+    cyc_lock = chunked_locking(2 * math.pi * np.mod(th_pk, cyc_len) / cyc_len, chunk)[0] if pk.size else 0.0
+    slot_share, slot_p = cycle_slots(th_pk, chunk, ref1, fo, strokes) if pk.size else (0.0, 1.0)
     rpm_med = float(np.median(rpm_env)) if np.size(rpm_env) else 0.0
     f_line, line_prom, fire_prom = envelope_line(env, inp.fs_env, f_fire if rpm_med > 0 else None)
     f_imp, r_imp = impact_periodicity(pk / inp.fs_env)
@@ -1255,7 +1362,7 @@ def rattle_features(
         impacts_per_s=float(pk.size / dur) if dur > 0 else 0.0,
         impacts_per_cycle=float(pk.size / cycles) if cycles > 0 else 0.0,
         n_impacts=int(pk.size),
-        phase_locking_p=min(1.0, 2.0 * min(p1, p2)),
+        phase_locking_p=min(1.0, 2.0 * n_scales * min(p1, p2)),
         phase_locking_2=lock2,
         phase_hist_deg=tuple(float(c) for c in 0.5 * (edges[1:] + edges[:-1])),
         phase_hist=tuple(int(h) for h in hist),

@@ -476,27 +476,34 @@ def test_without_a_speed_an_unmodulated_defect_train_is_set_aside(rng, monkeypat
 
 def test_a_fast_grid_is_a_defect_trains_not_a_rattles(rng, monkeypatch):
     """rattle.fast_grid_train on instants of known structure.  A defect train at 160 Hz with 1 or 2 % slip, of which
-    the loudest impulse of each 29.95 Hz load zone is heard (intervals of 5 or 6 defect periods), is on its grid.
-    Rattle-like instants, one impact near each firing (26.67 Hz) with 3 % flight scatter and a bounce 1-3 ms after a
-    third of them, are on no grid of 50-400 Hz.  One impulse per own period, strictly periodic, fits any grid: it is
-    no evidence of one (the own-period comparison, :data:`rattlediag.analysis.rattle.GRID_OWN_RATIO`)."""
+    the loudest impulse of each 29.95 Hz load zone is heard (intervals of 5 or 6 defect periods), is on its grid; so is
+    one whose rate wanders by 1.5 % with the shaft (0.3 Hz), the grid fitted chunk by chunk.  Rattle-like instants,
+    one impact near each firing (26.67 Hz) with 3 % flight scatter and a bounce 1-3 ms after a third of them, are on
+    no grid of 40-400 Hz.  One impulse per own period, strictly periodic, fits the grids of its harmonics: it is no
+    evidence of one (they are not tried, and the own-period comparison,
+    :data:`rattlediag.analysis.rattle.GRID_OWN_RATIO`, holds without that)."""
     from rattlediag.analysis import rattle as R
 
     f_shaft, f_d, dur = 29.95, 160.0, 8.0
-    for slip in (0.01, 0.02):
-        t = np.cumsum((1.0 / f_d) * (1.0 + slip * rng.standard_normal(int(dur * f_d))))
-        zone = np.floor(t * f_shaft)
+    for slip, wander in ((0.01, 0.0), (0.02, 0.0), (0.005, 0.015)):
+        iv = (1.0 / f_d) * (1.0 + slip * rng.standard_normal(int(dur * f_d * 1.1)))
+        t = np.cumsum(iv)
+        t = np.cumsum(iv / (1.0 + wander * np.sin(2 * np.pi * 0.3 * t)))
+        t = t[t < dur]
         a = rng.lognormal(0.0, 0.2, t.size) * (1 + np.cos(2 * np.pi * f_shaft * t)) ** 2
+        zone = np.floor(t * f_shaft)
         keep = np.array([np.flatnonzero(zone == z)[np.argmax(a[zone == z])] for z in np.unique(zone)])
-        assert R.fast_grid_train(t[keep], f_d, f_shaft)
+        assert R.fast_grid_train(t[keep], 1.5 * f_shaft, 400.0, f_shaft), (slip, wander)
     u = np.arange(int(dur * F_FIRE)) + 0.3 + 0.03 * rng.standard_normal(int(dur * F_FIRE))
     t = u / F_FIRE
     t = np.sort(np.concatenate([t, t[::3] + rng.uniform(1e-3, 3e-3, t[::3].size)]))
-    assert not any(R.fast_grid_train(t, f, F_FIRE) for f in np.arange(50.0, 400.0, 1.7))
+    assert not R.fast_grid_train(t, 1.5 * F_FIRE, 400.0, F_FIRE)
     t = (np.arange(240) + 0.003 * rng.standard_normal(240)) / f_shaft
-    assert not R.fast_grid_train(t, 5.04 * f_shaft, f_shaft)  # 5.04: no multiple of the own rate, near one
+    assert not R.fast_grid_train(t, 1.5 * f_shaft, 400.0, f_shaft)
+    monkeypatch.setattr(R, "GRID_HARMONIC_GAP", -1.0)  # its harmonics tried too: the own-period comparison holds
+    assert not R.fast_grid_train(t, 1.5 * f_shaft, 400.0, f_shaft)
     monkeypatch.setattr(R, "GRID_OWN_RATIO", math.inf)
-    assert R.fast_grid_train(t, 5.04 * f_shaft, f_shaft)
+    assert R.fast_grid_train(t, 1.5 * f_shaft, 400.0, f_shaft)
 
 
 def _interleaved(rng, f_b=23.3, jitter_b=0.3, jitter_a=0.3, snr_db=6.0):

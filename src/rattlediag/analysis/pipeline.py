@@ -941,18 +941,21 @@ def _choose_band_speed_free(free, low: RattleInputs, layout: EngineLayout):
 
 def _bearing_like(low: RattleInputs, ev0: np.ndarray, ev) -> bool:
     """Whether the lower band's events ``ev0`` are a fast train on a grid (:func:`rattlediag.analysis.rattle.
-    fast_grid_train`), as a rolling-element bearing's defect impacts are: at their periodicity faster than the own
-    period that is no multiple of it (``ev.non_harmonic_Hz``, above 1.5 ``ev.rate_Hz``: a defect rate whose impulses
-    are grouped at a shaft's), or at the own rate itself where it is an idling engine's only as twice the firing rate
-    (a defect rate read as a double-sided rattle, the 0.5 of :data:`LOW_BAND_OWN_PERIOD_FIRINGS`).  A rattle's
-    impacts are clustered at crank phases with their flights' scatter, one firing period to the next, on no faster
-    grid (docs/physics.md#lower-band-without-a-speed)."""
-    from .rattle import NEUTRAL_RATTLE_RPM, _peak_positions, fast_grid_train
+    fast_grid_train`), as a rolling-element bearing's defect impacts are: at a local rate faster than 1.5 times the
+    own rate (``ev.rate_Hz``: a defect rate whose impulses are grouped at a shaft's), or at the own rate itself where
+    it is an idling engine's only as twice the firing rate (a defect rate read as a double-sided rattle, the 0.5 of
+    :data:`LOW_BAND_OWN_PERIOD_FIRINGS`).  A rattle's impacts are clustered at crank phases with their flights'
+    scatter, one firing period to the next, on no faster grid (docs/physics.md#lower-band-without-a-speed)."""
+    from .rattle import NEUTRAL_RATTLE_RPM, OWN_PERIOD_RANGE_HZ, _peak_positions, fast_grid_train
 
+    f = ev.rate_Hz
+    if not f > 0:
+        return False
     t = _peak_positions(np.asarray(low.env), np.asarray(ev0, dtype=int)) / low.fs_env
-    if ev.non_harmonic_Hz >= 1.5 * ev.rate_Hz and fast_grid_train(t, ev.non_harmonic_Hz, ev.rate_Hz):
+    f_hi = min(OWN_PERIOD_RANGE_HZ[1], 0.45 * low.fs_env)
+    if 1.5 * f < f_hi and fast_grid_train(t, 1.5 * f, f_hi, f):
         return True
-    return bool(ev.firing_rpm > NEUTRAL_RATTLE_RPM[1] and fast_grid_train(t, ev.rate_Hz, ev.rate_Hz))
+    return bool(ev.firing_rpm > NEUTRAL_RATTLE_RPM[1] and fast_grid_train(t, 0.95 * f, 1.05 * f, f, own_rate=True))
 
 
 def _order_stage(ps: _Pass, plan: _Plan, track: RpmTrack, th, r_low, layout: EngineLayout, *, orders_vk,

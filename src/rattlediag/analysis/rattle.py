@@ -1527,14 +1527,14 @@ def commanded_events(env: np.ndarray, ev: np.ndarray, f_own: float, fs_env: floa
     return mask
 
 
-GRID_MAX_SCATTER = 0.08
-"""Robust scatter [periods of the fast rate] at or under which consecutive intervals of the lower band's events are
-whole multiples of a fast period (:func:`fast_grid_train`): a rolling-element bearing's impacts repeat at its
+GRID_MAX_SCATTER = 0.09
+"""Robust scatter [periods of the local defect rate] at or under which consecutive intervals of the lower band's events
+are whole multiples of a fast period (:func:`fast_grid_train`): a rolling-element bearing's impacts repeat at its
 defect rate with a slip of 1-2 % per interval, so an interval of m defect periods scatters by about
 ``0.01-0.02 sqrt(m)`` (0.02-0.045 at the 5-6 periods of a shaft's load zone), while intervals that are not
-quantised there scatter uniformly (0.37).  Measured (session 11, speed taken as unreliable, 16 kHz, 6 dB): the
-bearing-like trains the lower band took 0.036-0.071; the impact model's rattle, drag 0.02-0.03 N m, 700-850 rpm,
-at its non-harmonic rate 0.12-0.44."""
+quantised there scatter uniformly (0.37).  Measured (session 11, speed taken as unreliable, 16 kHz): the bearing-like
+trains the lower band took 0.036-0.071 at 6 dB, a wandering one over a real idle car 0.083; the impact model's
+rattle (drag 0.02-0.04 N m, 700-850 rpm, 0 / 6 dB) at least 0.104 where its chunks' rates agree at all."""
 GRID_MAX_OWN_PERIODS = 4
 """Consecutive intervals of at most this many own periods are judged on the fast grid (:func:`fast_grid_train`): an
 impulse missed in up to three shaft periods in between, as :data:`TIMING_SCATTER_MAX_PERIODS`."""
@@ -1559,38 +1559,74 @@ def _interval_scatter(d: np.ndarray, f: float, m_max: float) -> tuple[float, flo
     return 1.4826 * float(np.median(np.abs(x[k] - m[k]))), float(k.mean())
 
 
-def fast_grid_train(t_s: np.ndarray, f_fast: float, f_own: float) -> bool:
-    """Whether impulses at ``t_s`` [s] are a fast train on a grid: one impulse per period of ``f_fast`` [Hz] at
-    most, each consecutive interval a whole number of those periods, as a rolling-element bearing's defect impacts
-    are (amplitude-modulated at a shaft rate, the louder ones heard: intervals of 5 or 6 defect periods), not a
-    rattle's flights, which scatter freely between the firings that drive them.
+GRID_CHUNK_S = 0.5
+"""Chunks over which :func:`fast_grid_train` finds the local defect rate [s]: a bearing's rate follows the shaft, which
+wanders by a per cent or more over seconds (0.2-1 Hz), so the grid is fitted where the rate is nearly constant."""
+GRID_HARMONIC_GAP = 0.15
+"""Local rates within this of a multiple of half the own rate [half own rates] are not tried (:func:`fast_grid_train`):
+a double-sided rattle's flanks, two per firing, sit on the grid of twice the firing rate as well as on the firing
+period's; a bearing's defect rate is no such multiple of its shaft's (an inner race: N/2 (1 + d/D cos a) times)."""
+GRID_MAX_RATE_SPREAD = 0.05
+"""The chunks' local rates must agree within this robust relative spread [-] (:func:`fast_grid_train`): one defect
+rate following a slowly wandering shaft, not the best of many rates chosen afresh in each chunk by chance."""
 
-    The intervals of at most :data:`GRID_MAX_OWN_PERIODS` own periods (``f_own`` [Hz], the train's own rate; all of
-    them when ``f_fast`` is the own rate) must be :data:`GRID_MIN_SHARE` of all, scatter about whole multiples of
-    ``1 / f_fast`` by at most :data:`GRID_MAX_SCATTER` (``f_fast`` refined within 2 %), and, where ``f_fast`` is not
-    the own rate, by at most :data:`GRID_OWN_RATIO` of their scatter about whole own periods, in seconds."""
-    sg, _, ff, s_own, same = _grid_fit(t_s, f_fast, f_own)
+
+def fast_grid_train(t_s: np.ndarray, f_lo: float, f_hi: float, f_own: float, *, own_rate: bool = False) -> bool:
+    """Whether impulses at ``t_s`` [s] are a fast train on a grid: one impulse per period of a defect rate in
+    ``f_lo``..``f_hi`` [Hz] at most, each consecutive interval a whole number of those periods, as a rolling-element
+    bearing's defect impacts are (amplitude-modulated at a shaft rate, the louder ones heard: intervals of 5 or 6
+    defect periods), not a rattle's flights, which scatter freely between the firings that drive them.
+
+    In each chunk of :data:`GRID_CHUNK_S` the local rate is the one in the range (steps of 0.2 %) about whose
+    multiples the chunk's intervals scatter least; the chunks' rates must agree (:data:`GRID_MAX_RATE_SPREAD`).  The
+    intervals of at most :data:`GRID_MAX_OWN_PERIODS` own periods (``f_own`` [Hz], the train's own rate; all of them
+    with ``own_rate``: the range is about the own rate) must be :data:`GRID_MIN_SHARE` of all, their pooled robust
+    scatter about the local grids at most :data:`GRID_MAX_SCATTER`, and, unless ``own_rate``, at most
+    :data:`GRID_OWN_RATIO` of their scatter about whole own periods, in seconds."""
+    sg, ff, s_own = _grid_fit(t_s, f_lo, f_hi, f_own, own_rate)
     if not sg <= GRID_MAX_SCATTER:
         return False
-    return bool(same or sg / ff <= GRID_OWN_RATIO * s_own / f_own)
+    return bool(own_rate or sg / ff <= GRID_OWN_RATIO * s_own / f_own)
 
 
-def _grid_fit(t_s: np.ndarray, f_fast: float, f_own: float) -> tuple[float, float, float, float, bool]:
-    """:func:`fast_grid_train`'s measures: ``(scatter on the fast grid [its periods], share of the intervals judged,
-    the refined fast rate [Hz], scatter on the own period [own periods], fast rate is the own rate)``."""
+def _grid_fit(t_s: np.ndarray, f_lo: float, f_hi: float, f_own: float, own_rate: bool = False):
+    """:func:`fast_grid_train`'s measures: ``(pooled scatter on the local grids [their periods], the median local rate
+    [Hz], scatter on the own period [own periods])``; an infinite scatter where the grid cannot be judged."""
     t = np.sort(np.asarray(t_s, dtype=float))
-    if t.size < 12 or not (f_fast > 0 and f_own > 0):
-        return math.inf, 0.0, float(f_fast), 1.0, False
+    bad = (math.inf, float(f_lo), 1.0)
+    if t.size < 12 or not (0 < f_lo < f_hi and f_own > 0):
+        return bad
     d = np.diff(t)
-    same = abs(f_fast / f_own - 1.0) < 0.02
-    m_max = math.inf if same else math.floor(GRID_MAX_OWN_PERIODS * f_fast / f_own + 0.5)
-    best = (math.inf, 0.0, float(f_fast))
-    for ff in f_fast * (1.0 + np.linspace(-0.02, 0.02, 41)):
-        sg, share = _interval_scatter(d, float(ff), m_max)
-        if share >= GRID_MIN_SHARE and sg < best[0]:
-            best = (sg, share, float(ff))
+    keep = d * f_own <= (math.inf if own_rate else GRID_MAX_OWN_PERIODS + 0.5)
+    if keep.mean() < GRID_MIN_SHARE or keep.sum() < 10:
+        return bad
     s_own = _interval_scatter(d, f_own, math.inf)[0]
-    return best[0], best[1], best[2], s_own, same
+    mid = 0.5 * (t[1:] + t[:-1])
+    chunk = np.floor((mid - t[0]) / GRID_CHUNK_S).astype(int)
+    rates = np.exp(np.arange(math.log(f_lo), math.log(f_hi), 0.002))
+    if not own_rate:  # no harmonic of half the own rate (a rattle's two flanks per firing fit one): a defect rate is not
+        q = rates / (0.5 * f_own)
+        rates = rates[np.abs(q - np.round(q)) > GRID_HARMONIC_GAP]
+        if rates.size == 0:
+            return bad
+    res, loc = [], []
+    for c in np.unique(chunk[keep]):
+        dc = d[keep & (chunk == c)]
+        if dc.size < 4:
+            continue
+        x = np.outer(rates, dc)
+        r = np.abs(x - np.round(x))
+        r = np.where(np.round(x) >= 1, r, 0.5)  # an interval under one period is off the grid
+        k = int(np.argmin(np.quantile(r, 0.75, axis=1)))  # the rate most intervals fit (a defect train's: all)
+        res.append(r[k])
+        loc.append(rates[k])
+    if len(loc) < 3:
+        return bad
+    loc = np.asarray(loc)
+    lr = np.log(loc)
+    if 1.4826 * float(np.median(np.abs(lr - np.median(lr)))) > GRID_MAX_RATE_SPREAD:
+        return bad
+    return 1.4826 * float(np.median(np.concatenate(res))), float(np.median(loc)), s_own
 
 
 @dataclass(frozen=True)

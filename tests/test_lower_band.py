@@ -277,6 +277,7 @@ def _free(y, monkeypatch, fs=FS):
         return track, False, w
 
     monkeypatch.setattr(P, "_speed_track", unreliable)
+    monkeypatch.setattr(P, "LOW_BAND_SPEED_FREE", True)  # off by default (its docstring): these tests judge it on
     r = analyze_array(y, fs, with_orders=False)
     monkeypatch.setattr(P, "_speed_track", orig)
     assert not r.extra["speed_reliable"]
@@ -388,6 +389,7 @@ def test_render_onto_the_rigsofrods_idle_without_a_reliable_speed(real_data, tmp
     from rattlediag.jobs.onto import render_onto
 
     rec = real_data / "rigsofrods_diesel" / "default_diesel_idle.wav"
+    monkeypatch.setattr(P, "LOW_BAND_SPEED_FREE", True)
     x, fs = read_signal(rec)
     r = analyze_array(x, fs, with_orders=False)
     assert not r.extra["speed_reliable"] and not r.verdict.detected
@@ -577,7 +579,7 @@ def test_peeling_a_commanded_train_keeps_the_scattered_one(rng):
 
 
 @pytest.mark.real_data
-def test_a_bearing_train_over_the_real_diesel_idle_is_no_rattle(real_data):
+def test_a_bearing_train_over_the_real_diesel_idle_is_no_rattle(real_data, monkeypatch):
     """The session-10 review's real case: the rigsofrods diesel idle (its tacholess speed not reliable by itself),
     resampled to 16 kHz and tiled to two minutes (each 4-s tile with a random sign and shift), with a bearing train
     amplitude-modulated at a 29.95 Hz shaft added 12 dB over it in 250-1600 Hz: the speed is found unreliable, and
@@ -597,6 +599,7 @@ def test_a_bearing_train_over_the_real_diesel_idle_is_no_rattle(real_data):
     bg = np.concatenate(tiles)[:n]
     x = _bearing_train(np.random.default_rng(12), snr_db=np.inf, dur=120.0)
     y = x + bg * math.sqrt(_ms(LOW, x) / _ms(LOW, bg) / 10 ** 1.2)
+    monkeypatch.setattr(P, "LOW_BAND_SPEED_FREE", True)
     r = analyze_array(y, FS, with_orders=False)
     assert not r.extra["speed_reliable"]
     assert not r.verdict.detected
@@ -620,3 +623,15 @@ def test_without_a_speed_unequal_flanks_are_read_on_the_firing_period(rng, monke
     at_firing = int(np.sum(np.abs(np.array(with_step) - 1.0) < 0.03))
     assert at_firing >= 3, with_step  # one of four may stay at twice (its half not significantly periodic)
     assert at_firing > int(np.sum(np.abs(np.array(without) - 1.0) < 0.03)), without  # more than without the step
+
+
+def test_without_a_speed_the_lower_band_is_off_by_default(rng, monkeypatch):
+    """The speed-free lower band is off (pipeline.LOW_BAND_SPEED_FREE: a constant 200 Hz bearing train amplitude-
+    modulated at its shaft, 6 dB, still passes its grid test): a bearing-like train through a stage is judged in the
+    impact band, never rattle."""
+    x = _bearing_train(rng, 200.0, snr_db=6.0)
+    orig = P._speed_track
+    monkeypatch.setattr(P, "_speed_track", lambda *a, **k: (orig(*a, **k)[0], False, orig(*a, **k)[2]))
+    r = analyze_array(x, FS, with_orders=False)
+    assert not r.extra["speed_reliable"] and r.to_dict()["rattle"]["evidence"] == "speed_free"
+    assert r.impulsiveness["impact_band_Hz"] == list(HIGH) and not r.verdict.detected

@@ -459,15 +459,18 @@ periods or more: twice the most the real idle recordings here give without rattl
 the impact band), so the record's impulses are heard where the impacts' housing modes are.  It saves the lower
 band's 0.1 s per 2 minutes at 16 kHz on such records (benchmarks/bench_analyze.py: its rattle holds impacts in 0.46
 of the periods in the impact band, 2824 against 1555 in the lower band)."""
-LOW_BAND_SPEED_FREE = True
-"""Judge the lower band on the speed-free path too (without a reliable speed, :func:`_choose_band_speed_free`).  Off
-in session 10, whose review found impulse trains that are not rattle read as rattle there (16 kHz, speed taken as
-unreliable): a bearing-like train (160 Hz amplitude-modulated at a 29.95 Hz shaft) over the real rigsofrods idle
-tiled to two minutes "rattle p 0.94", impulses at 85-200 Hz with 1 % slip 14 of 56, an injector's and a pump's
-commanded click trains interleaved 21 of 30.  On since session 11, with the two tests that set them aside: the fast
-grid of a bearing's defect impacts (:func:`_bearing_like`) and a commanded-train test per train
-(:func:`rattlediag.analysis.rattle.commanded_events`); measured after: 0 of 32, 0 of 24, the real case no rattle,
-the impact model's rattle found as before (docs/physics.md#lower-band-without-a-speed)."""
+LOW_BAND_SPEED_FREE = False
+"""Judge the lower band on the speed-free path too (without a reliable speed, :func:`_choose_band_speed_free`).  Off.
+Session 10's review found impulse trains that are not rattle read as rattle there: a bearing-like train over the
+real rigsofrods idle "rattle p 0.94", impulses at 85-200 Hz with 1 % slip 14 of 56, two interleaved commanded click
+trains 21 of 30.  Session 11 added the tests that set those aside, measured with it on: a bearing's grid at a local
+defect rate (:func:`_bearing_like`; 0 of 32 + 0 of 24, the real case no rattle, a wandering defect rate 0 of 81) and a
+commanded-train test per train (:func:`rattlediag.analysis.rattle.commanded_events`; 0 of 24), the impact model's rattle
+found as before (33 of 36).  It stays off because session 11's review found one more: a constant 200 Hz bearing train
+amplitude-modulated at its shaft, 6 dB over the background, reads "rattle p 0.94" (its grid scatter 0.093, just over
+the 0.09 that the impact model's rattle, at least 0.104, leaves room for; over a real idle car's own events the
+0.5-s chunks' rates disagree).  On, the default rattle rendered onto the rigsofrods idle is found 4 of 8 times (off:
+1 of 8; benchmarks/onto_roundtrip.py).  docs/physics.md#lower-band-without-a-speed."""
 LOW_BAND_OWN_PERIOD_FIRINGS = (1.0, 0.5)
 """Without a reliable speed the lower band's own period must be a firing period of an idling engine, or half of one
 (the rate read as the firing rate, or as twice it: :data:`rattlediag.analysis.rattle.NEUTRAL_RATTLE_RPM`), not two

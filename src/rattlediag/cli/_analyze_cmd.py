@@ -73,11 +73,10 @@ def analyze_cmd(
     The speed comes from one of --rpm, --rpm-channel/--rpm-scale,
     --tacho-channel/--pulses-per-rev, --rpm-csv, or (none given) is estimated
     from the signal.  Rattle is judged from impacts in the housing-resonance
-    band (analysis.band_low_Hz..band_high_Hz), or in the lower band 250-1600 Hz
-    when most firing periods (without a reliable speed: the impulses' own
-    periods) hold impacts there that do not repeat as combustion does, lie on
-    no bearing's fast grid and have an impulse's shape (impacts through a
-    shaft/bearing stage): neutral
+    band (analysis.band_low_Hz..band_high_Hz), or, with a reliable speed, in the
+    lower band 250-1600 Hz when most firing periods hold impacts there that do
+    not repeat as combustion does and have an impulse's shape (impacts through
+    a shaft/bearing stage): neutral
     gear rattle hits in most firing periods at fixed crank-angle phases; sparse, unlocked or
     non-engine-periodic impulses are not rattle.  Severity 0 = none, 1..10 =
     just detectable..dominant.  Several files or folders run in one process;

@@ -254,3 +254,13 @@ def test_antberg_idle_clips_at_a_phones_8_khz_without_a_speed_are_not_rattle(rea
     fr, ev = r.extra["speed_free"]
     if ev.periodic and ev.plausible_engine and fr.firing_occupancy >= R.SPARSE_OCCUPANCY and fr.n_impacts >= 10:
         assert r.verdict.reason == "tick" and R.own_cycle_tick(fr, ev), (fr, ev)
+        # the parity is set aside exactly where half the own rate's firing speed is an idle speed (here 400 rpm)
+        assert ev.own_cycle_by_parity == (R.NEUTRAL_RATTLE_RPM[0] <= ev.firing_rpm / 2 <= R.NEUTRAL_RATTLE_RPM[1])
+
+
+def test_an_uneven_spread_not_shown_beyond_chance_is_no_tick():
+    # the rule's p limit: a share over the limit whose unevenness rattle found in part would leave in 10 % of records
+    # is not enough (the share alone is read from few impacts)
+    f = _features(40, 4.0)
+    for p, tick in ((0.04, True), (0.1, False), (0.19, False)):
+        assert R.own_cycle_tick(f, _evidence(26.7, 4, 0.95, p, True)) is tick, p

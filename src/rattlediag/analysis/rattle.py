@@ -1261,6 +1261,7 @@ def _onset_positions(env: np.ndarray, pk: np.ndarray, max_back: int) -> np.ndarr
 def rattle_features(
     inp: RattleInputs, theta_env: np.ndarray, rpm_env: np.ndarray, *, cylinders: int = 4, strokes: int = 4,
     n_bins: int = 36, lowpass: bool = True, lower_band: bool = False, impacts_at: np.ndarray | None = None,
+    scale_search: float | None = None,
 ) -> RattleFeatures:
     """Compute the rattle features.
 
@@ -1283,6 +1284,9 @@ def rattle_features(
         ``inp`` is the lower impact band (:func:`impacts`).
     impacts_at : ndarray of int, optional
         The impacts of ``inp`` when already found (:func:`impacts` with the same arguments).
+    scale_search : float, optional
+        Largest speed scale error searched for the lock [-] (:func:`firing_lock`; default :data:`SPEED_SCALE_SEARCH`;
+        0 on a phase already fitted to the impacts, as the own period's).
     """
     fo = cylinders / (strokes / 2.0)
     env = np.asarray(inp.env)
@@ -1309,7 +1313,7 @@ def rattle_features(
     centre = theta_env[np.minimum(((np.arange(n_chunks) + 0.5) * env.size / n_chunks).astype(int), env.size - 1)] \
         if env.size else np.zeros(n_chunks)
     th_pk, (lock, p1, ref1), (lock2, p2, ref2), n_scales = firing_lock(
-        theta_env[pk], chunk, centre, fo, f_fire * dur / n_chunks)
+        theta_env[pk], chunk, centre, fo, f_fire * dur / n_chunks, scale_search)
     phases = np.mod(fo * th_pk, 2 * math.pi)
     if n_chunks > 1 and pk.size:
         # the histogram with each chunk's phases turned to the first chunk's reference (by the stronger harmonic)
@@ -2084,7 +2088,7 @@ def speed_free_features(inp: RattleInputs, *, cylinders: int = 4, strokes: int =
         pk = impacts(inp, fo * float(np.median(rpm)) / 60.0, psi / fo if f_self > 0 else None, cylinders=cylinders,
                      strokes=strokes)
     feat = rattle_features(inp, psi / fo, rpm, cylinders=cylinders, strokes=strokes, n_bins=n_bins,
-                           lowpass=f_self > 0, lower_band=lower_band, impacts_at=pk)
+                           lowpass=f_self > 0, lower_band=lower_band, impacts_at=pk, scale_search=0.0)
     dur = n / inp.fs_env
     span = min(dur, 4.0)  # impact_periodicity's chunk: independent rates are 1/span apart
     n_search = max(1.0, (min(OWN_PERIOD_RANGE_HZ[1], 0.45 * inp.fs_env) - OWN_PERIOD_RANGE_HZ[0]) * span)

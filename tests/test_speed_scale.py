@@ -77,3 +77,38 @@ def test_the_search_keeps_the_level_of_the_lock_test():
     bound = a + 3 * math.sqrt(a * (1 - a) / n)
     assert naive / n > bound, naive  # uncorrected, the best scale would claim a lock too often
     assert fired / n <= bound, fired
+
+
+def test_the_features_lock_pays_for_the_search():
+    # the lock p-value the verdict uses (rattle_features' phase_locking_p): impulses at random times in an envelope,
+    # on a crank angle estimated at a constant speed.  With the search its level holds; it would not if the trials
+    # were left out of that p-value (the best of the scales alone is "locked" too often)
+    from rattlediag.analysis.rattle import RattleInputs
+
+    fs, n_draws, a = 2000.0, 150, R.UNLOCKED_P
+    fired = {None: 0, 0.0: 0}
+    bare = 0
+    orig = R.SPEED_SCALE_TRIALS
+    for seed in range(n_draws):
+        rng = np.random.default_rng(300 + seed)
+        n = int(8.0 * fs)
+        env = np.full(n, 1e-3) * (1 + 0.05 * rng.random(n))
+        idx = np.sort(rng.choice(np.arange(20, n - 20), int(rng.integers(20, 120)), replace=False))
+        env[idx] = 1.0
+        env[idx + 1] = 0.5
+        subs = tuple(env[::2].copy() for _ in range(3))
+        inp = RattleInputs(env=env, fs_env=fs, band_kurtosis=10.0, band_crest=10.0, band_ms=1.0, low_ms=1.0,
+                           high_ms=0.5, band_hz=(1000.0, 7000.0), subband_env=subs, fs_subband=fs / 2)
+        rpm = float(rng.uniform(700, 1100))
+        theta = 2 * math.pi * rpm / 60.0 * np.arange(n) / fs
+        for search in fired:
+            f = R.rattle_features(inp, theta, np.full(n // 64, rpm), lowpass=False, scale_search=search)
+            fired[search] += f.phase_locking_p <= a
+        R.SPEED_SCALE_TRIALS = 1.0 / (2.0 * R.SPEED_SCALE_SEARCH * FO * rpm / 60.0 * 4.0 + 1.0)  # no price at all
+        try:
+            bare += R.rattle_features(inp, theta, np.full(n // 64, rpm), lowpass=False).phase_locking_p <= a
+        finally:
+            R.SPEED_SCALE_TRIALS = orig
+    bound = a + 3 * math.sqrt(a * (1 - a) / n_draws)
+    assert fired[0.0] / n_draws <= bound and fired[None] / n_draws <= bound, fired
+    assert bare / n_draws > bound, bare

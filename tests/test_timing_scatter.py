@@ -198,15 +198,39 @@ def test_an_unlocked_tick_train_is_not_locked_and_no_tick():
     assert R.repeating_tick(f) and not any("commanded crank angle" in n for n in v.notes)
 
 
+def _as_estimated(monkeypatch):
+    """The given speed passed off as estimated from the sound (a biased estimate: the scale search applies)."""
+    import dataclasses
+
+    from rattlediag.analysis import pipeline as P
+
+    orig = P._speed_track
+
+    def track(*a, **k):
+        tr, rel, warn = orig(*a, **k)
+        return dataclasses.replace(tr, source="estimated"), rel, warn
+
+    monkeypatch.setattr(P, "_speed_track", track)
+
+
 @pytest.mark.parametrize("off", [0.995, 1.004, 1.02])
-def test_a_tick_train_on_a_speed_a_little_off_is_locked_and_a_tick(off):
-    # within the scale search a small bias of the speed (0.4 % between a real diesel's strongest line and its harmonic
-    # sum, 1-2 % on a ramp) no longer smears the phases: the same train is locked and judged a tick
+def test_a_tick_train_on_a_speed_estimate_a_little_off_is_locked_and_a_tick(off, monkeypatch):
+    # within the scale search a small bias of the speed estimate (0.4 % between a real diesel's strongest line and
+    # its harmonic sum, 1-2 % on a ramp) no longer smears the phases: the same train is locked and judged a tick
+    _as_estimated(monkeypatch)
     x = _train_case(ONE_LINE, 0.002, 0.03, 35.0, 5)
     r = analyze_array(x, FS, speed=SpeedSource(rpm=RPM * off), with_orders=False)
     f, v = r.features, r.verdict
     assert v.locked is True and f.phase_locking_max > 0.9, f.phase_locking_max
     assert v.reason == "tick" and not v.detected
+
+
+def test_on_a_given_speed_a_train_one_per_cent_off_is_not_locked():
+    # a given rpm (as a tacho or an rpm channel) is the crank's own: no scale is searched, so impulses of another
+    # source 1 % off the firing are not locked to it (review 11: 3 -> 12 of 36 such sources read rattle with the search)
+    x = _train_case(ONE_LINE, 0.002, 0.03, 35.0, 5)
+    r = analyze_array(x, FS, speed=SpeedSource(rpm=RPM * 1.01), with_orders=False)
+    assert r.verdict.locked is False and r.features.phase_locking_max < 0.3, r.features.phase_locking_max
 
 
 def test_rule_rates_need_enough_cases():

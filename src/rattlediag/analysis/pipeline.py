@@ -836,7 +836,11 @@ def _rattle_stage(ps: _Pass, plan: _Plan, track: RpmTrack, reliable: bool, layou
                        subband_kurtosis=tuple(sm.kurtosis for sm in ps.submom),
                        subband_ms=tuple(sm.mean_square for sm in ps.submom),
                        subband_env=ps.sub_env, fs_subband=plan.fs / plan.q_sub, spectra=spectra)
-    features = rattle_features(inp, th[:m], r_low[0:m:64], cylinders=layout.cylinders, strokes=layout.strokes)
+    # a speed estimated from the sound may be biased by a few tenths of a per cent: the lock is searched over small
+    # speed scales (rattle.speed_scale); a tacho, an rpm channel or a given rpm is the crank's own: no search
+    scale = None if track.source == "estimated" else 0.0
+    features = rattle_features(inp, th[:m], r_low[0:m:64], cylinders=layout.cylinders, strokes=layout.strokes,
+                               scale_search=scale)
     free = None
     if not reliable or speed_free:
         free = speed_free_features(inp, cylinders=layout.cylinders, strokes=layout.strokes)
@@ -854,7 +858,7 @@ def _rattle_stage(ps: _Pass, plan: _Plan, track: RpmTrack, reliable: bool, layou
         if low is not None:
             ml = min(low.env.size, th.size)
             low = dataclasses.replace(low, env=low.env[:ml])
-            f_low = _choose_band(features, low, th[:ml], r_low[0:ml:64], layout) if with_speed else None
+            f_low = _choose_band(features, low, th[:ml], r_low[0:ml:64], layout, scale) if with_speed else None
             if f_low is not None:
                 features, band_used = f_low, low.band_hz
             if without:
@@ -889,12 +893,14 @@ def _low_band_shaped(low: RattleInputs, pk: np.ndarray) -> bool:
     return bool(spread <= LOW_BAND_MAX_RISE_SPREAD_S)
 
 
-def _choose_band(features: RattleFeatures, low: RattleInputs, th, rpm_env, layout: EngineLayout):
+def _choose_band(features: RattleFeatures, low: RattleInputs, th, rpm_env, layout: EngineLayout,
+                 scale_search: float | None = None):
     """The features of the lower band ``low`` when the record's impulses are there, else None: it finds at least
     :data:`LOW_BAND_MIN_IMPACTS` impacts (:func:`rattlediag.analysis.rattle.impacts` with ``lower_band``: all of
     them judged by the commanded-train test), :data:`LOW_BAND_GAIN` times as many as the impact band, in
     :data:`LOW_BAND_MIN_OCCUPANCY` of the firing periods, with a repeatable waveform
-    (:data:`LOW_BAND_MAX_RISE_SPREAD_S`)."""
+    (:data:`LOW_BAND_MAX_RISE_SPREAD_S`).  ``scale_search`` as :func:`rattlediag.analysis.rattle.rattle_features`'
+    (0: the speed is the crank's own)."""
     from .rattle import firing_period_occupancy, impacts
 
     fo = layout.cylinders / (layout.strokes / 2.0)
@@ -907,7 +913,7 @@ def _choose_band(features: RattleFeatures, low: RattleInputs, th, rpm_env, layou
     if not _low_band_shaped(low, pk):
         return None
     return rattle_features(low, th, rpm_env, cylinders=layout.cylinders, strokes=layout.strokes, lower_band=True,
-                           impacts_at=pk)
+                           impacts_at=pk, scale_search=scale_search)
 
 
 def _choose_band_speed_free(free, low: RattleInputs, layout: EngineLayout):

@@ -631,7 +631,23 @@ def test_without_a_speed_the_lower_band_is_off_by_default(rng, monkeypatch):
     impact band, never rattle."""
     x = _bearing_train(rng, 200.0, snr_db=6.0)
     orig = P._speed_track
-    monkeypatch.setattr(P, "_speed_track", lambda *a, **k: (orig(*a, **k)[0], False, orig(*a, **k)[2]))
+
+    def unreliable(*a, **k):
+        track, _, w = orig(*a, **k)  # one estimate, not two
+        return track, False, w
+
+    monkeypatch.setattr(P, "_speed_track", unreliable)
     r = analyze_array(x, FS, with_orders=False)
     assert not r.extra["speed_reliable"] and r.to_dict()["rattle"]["evidence"] == "speed_free"
     assert r.impulsiveness["impact_band_Hz"] == list(HIGH) and not r.verdict.detected
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "known limit, why the speed-free lower band is off (session-11 review B1'): a constant 200 Hz bearing train "
+    "amplitude-modulated at its 29.95 Hz shaft, 6 dB over the background, reads a grid scatter of 0.09-0.10, over "
+    "GRID_MAX_SCATTER (0.09), which cannot rise (the impact model's rattle reads 0.104 and up): with the switch on "
+    "seed 0 here is rattle p 0.93 (6 of seeds 0-23)"))
+def test_without_a_speed_a_faint_shaft_modulated_bearing_is_set_aside(monkeypatch):
+    for seed in range(8):
+        r, _ = _free(_bearing_train(np.random.default_rng(seed), 200.0, snr_db=6.0), monkeypatch)
+        assert not r.verdict.detected, (seed, r.verdict.probability)

@@ -735,6 +735,7 @@ def speed_scale(theta: np.ndarray, chunk: np.ndarray, centre: np.ndarray, fo: fl
     d = fo * (theta - centre[chunk])  # firing phase relative to the chunk centre [rad]
     base = fo * theta
     n_c = int(chunk.max()) + 1
+    cnt = np.maximum(np.bincount(chunk, minlength=n_c), 1)
     best, best_eps = -1.0, 0.0
     for e in grid:
         ph = base + e * d
@@ -742,7 +743,6 @@ def speed_scale(theta: np.ndarray, chunk: np.ndarray, centre: np.ndarray, fo: fl
         for h in (1, 2):
             c = np.bincount(chunk, weights=np.cos(h * ph), minlength=n_c)
             s = np.bincount(chunk, weights=np.sin(h * ph), minlength=n_c)
-            cnt = np.maximum(np.bincount(chunk, minlength=n_c), 1)
             z = max(z, float(np.sum((c * c + s * s) / cnt)))
         if z > best + 1e-12 or (abs(z - best) <= 1e-12 and abs(e) < abs(best_eps)):
             best, best_eps = z, float(e)

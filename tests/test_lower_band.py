@@ -442,6 +442,19 @@ def _bearing_train(rng, f_defect=160.0, f_shaft=29.95, snr_db=12.0, slip=0.01, f
     return x + bg * math.sqrt(_ms(LOW, x) / _ms(LOW, bg) / 10 ** (snr_db / 10))
 
 
+def _set_aside_by_its_grid(x, own_rate_Hz, monkeypatch):
+    """``x`` without a speed is judged in the impact band and is no rattle; with the grid test off
+    (``GRID_MAX_SCATTER`` -1) its lower band is taken, on its own rate ``own_rate_Hz`` (within 2 %)."""
+    from rattlediag.analysis import rattle as R
+
+    r, doc = _free(x, monkeypatch)
+    assert doc["impact_band_Hz"] == list(HIGH) and not r.verdict.detected
+    monkeypatch.setattr(R, "GRID_MAX_SCATTER", -1.0)
+    r, doc = _free(x, monkeypatch)
+    assert doc["impact_band_Hz"] == list(LOW)
+    assert abs(r.extra["speed_free"][1].rate_Hz / own_rate_Hz - 1.0) < 0.02
+
+
 @pytest.mark.parametrize("f_defect", [160.0, 200.0])
 def test_without_a_speed_the_lower_band_sets_a_bearing_train_aside(f_defect, rng, monkeypatch):
     """A bearing's defect impacts (160 or 200 Hz, 1 % slip) amplitude-modulated at a 29.95 Hz shaft, through the
@@ -450,30 +463,14 @@ def test_without_a_speed_the_lower_band_sets_a_bearing_train_aside(f_defect, rng
     whole numbers of defect periods (5 or 6), within the slip: a grid far faster than any firing, which a rattle's
     flights do not keep.  The band is not taken and the record is no rattle; without the grid test it would be
     taken (the session-10 review's B1: rattle, p 0.95)."""
-    from rattlediag.analysis import rattle as R
-
-    x = _bearing_train(rng, f_defect)
-    r, doc = _free(x, monkeypatch)
-    assert doc["impact_band_Hz"] == list(HIGH) and not r.verdict.detected
-    monkeypatch.setattr(R, "GRID_MAX_SCATTER", -1.0)
-    r, doc = _free(x, monkeypatch)
-    assert doc["impact_band_Hz"] == list(LOW)
-    assert abs(r.extra["speed_free"][1].rate_Hz / 29.95 - 1.0) < 0.02
+    _set_aside_by_its_grid(_bearing_train(rng, f_defect), 29.95, monkeypatch)
 
 
 def test_without_a_speed_an_unmodulated_defect_train_is_set_aside(rng, monkeypatch):
     """An outer-race-like train, 85 Hz with 1 % slip through a 650 Hz stage, unmodulated: its own rate is the defect
     rate, an idling engine's only as twice a 1275 rpm firing rate (a double-sided rattle), and its events fall one per
     period at nearly constant spacing.  Read on that grid it is set aside; without the grid test it is taken."""
-    from rattlediag.analysis import rattle as R
-
-    x = _bearing_train(rng, 85.0, snr_db=6.0, f_stage=650.0, am=0.0)
-    r, doc = _free(x, monkeypatch)
-    assert doc["impact_band_Hz"] == list(HIGH) and not r.verdict.detected
-    monkeypatch.setattr(R, "GRID_MAX_SCATTER", -1.0)
-    r, doc = _free(x, monkeypatch)
-    assert doc["impact_band_Hz"] == list(LOW)
-    assert abs(r.extra["speed_free"][1].rate_Hz / 85.0 - 1.0) < 0.02
+    _set_aside_by_its_grid(_bearing_train(rng, 85.0, snr_db=6.0, f_stage=650.0, am=0.0), 85.0, monkeypatch)
 
 
 def test_a_fast_grid_is_a_defect_trains_not_a_rattles(rng, monkeypatch):

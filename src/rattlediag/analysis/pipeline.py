@@ -838,7 +838,8 @@ def _rattle_stage(ps: _Pass, plan: _Plan, track: RpmTrack, reliable: bool, layou
                        subband_env=ps.sub_env, fs_subband=plan.fs / plan.q_sub, spectra=spectra)
     # a speed estimated from the sound may be biased by a few tenths of a per cent: the lock is searched over small
     # speed scales (rattle.speed_scale); a tacho, an rpm channel or a given rpm is the crank's own: no search
-    scale = None if track.source == "estimated" else 0.0
+    estimated = track.source == "estimated"
+    scale = None if estimated else 0.0
     features = rattle_features(inp, th[:m], r_low[0:m:64], cylinders=layout.cylinders, strokes=layout.strokes,
                                scale_search=scale)
     free = None
@@ -869,7 +870,7 @@ def _rattle_stage(ps: _Pass, plan: _Plan, track: RpmTrack, reliable: bool, layou
                         # period (not on the unreliable speed's crank angle, which nothing here may use as known)
                         features, band_used = free_low[0], low.band_hz
             del low
-    est = float(np.median(track.rpm)) if track.source == "estimated" and track.rpm.size else None
+    est = float(np.median(track.rpm)) if estimated and track.rpm.size else None
     if reliable:
         verdict = classify(features, speed_reliable=True, estimated_rpm=est)
     else:

@@ -824,8 +824,6 @@ def cycle_slots(theta: np.ndarray, chunk: np.ndarray, ref: np.ndarray, fo: float
         Share in the fullest half of the slots, beyond chance [-] (0 without impacts), p-value [-] (1 with one slot
         per cycle or fewer than 3 impacts).
     """
-    from scipy.stats import chi2
-
     theta = np.asarray(theta, dtype=float)
     k = int(round(fo * strokes / 2.0))
     if theta.size < 3 or k < 2:
@@ -833,17 +831,34 @@ def cycle_slots(theta: np.ndarray, chunk: np.ndarray, ref: np.ndarray, fo: float
     fire = 2 * math.pi / fo  # firing interval [rad of crank]
     shift = np.asarray(ref, dtype=float)[chunk] / fo - 0.5 * fire  # slot edges half a period from the mean phase
     slot = np.floor(np.mod(theta - shift, k * fire) / fire).astype(int) % k
-    n_c = int(chunk.max()) + 1
-    counts = np.zeros((n_c, k))
+    return _slot_share(chunk, slot, k, (np.arange(k),))
+
+
+def _slot_share(chunk: np.ndarray, slot: np.ndarray, k: int, classes) -> tuple[float, float]:
+    """The slot test of :func:`cycle_slots` and :func:`own_cycle_slots` on each impact's ``chunk`` and ``slot`` (of
+    ``k``): Pearson's statistic of the chunks' slot counts within each class of slots (index arrays; one class of all
+    ``k``, or the even and the odd ones), conditional on the class totals, summed against chi-square; the share in the
+    fullest half of the slots read from the unevenness beyond chance.  ((k // 2) / k, 1) when no class has two slots
+    with impacts to compare."""
+    from scipy.stats import chi2
+
+    counts = np.zeros((int(chunk.max()) + 1, k))
     np.add.at(counts, (chunk, slot), 1.0)
-    n = counts.sum(axis=1)
-    use = n > 0
-    e = n[use, None] / k
-    stat = float(np.sum((counts[use] - e) ** 2 / e))
-    dof = (k - 1) * int(use.sum())
+    stat, dof = 0.0, 0
+    for cls in classes:
+        if cls.size < 2:
+            continue
+        c = counts[:, cls]
+        tot = c.sum(axis=1)
+        use = tot > 0
+        e = tot[use, None] / cls.size
+        stat += float(np.sum((c[use] - e) ** 2 / e))
+        dof += (cls.size - 1) * int(use.sum())
+    if dof == 0:
+        return (k // 2) / k, 1.0
     # the unevenness beyond chance (Pearson's statistic has the expectation dof under the null at any count), read as
     # the share of impacts spread evenly over the fullest half of the slots that would show it
-    v2 = max(0.0, stat - dof) / (theta.size * (k - 1))
+    v2 = max(0.0, stat - dof) / (slot.size * (k - 1))
     m = k // 2
     share = (m + math.sqrt(v2 * (k - 1) * m * (k - m))) / k
     return float(min(share, 1.0)), float(chi2.sf(stat, dof))
@@ -1924,33 +1939,14 @@ def own_cycle_slots(psi: np.ndarray, chunk: np.ndarray, cylinders: int = 4, *,
         Share [-] (0 without impacts), p-value [-] (1 with fewer than 2 slots to compare per class or fewer than 3
         impacts).
     """
-    from scipy.stats import chi2
-
     psi = np.asarray(psi, dtype=float)
     chunk = np.asarray(chunk, dtype=int)
     k = int(cylinders)
     if psi.size < 3 or k < 2:
         return (0.0 if psi.size == 0 else (k // 2) / k if k >= 2 else 1.0), 1.0
     slot = np.floor(psi / (2 * math.pi)).astype(np.int64) % k
-    counts = np.zeros((int(chunk.max()) + 1, k))
-    np.add.at(counts, (chunk, slot), 1.0)
     classes = (np.arange(0, k, 2), np.arange(1, k, 2)) if by_parity and k % 2 == 0 else (np.arange(k),)
-    stat, dof = 0.0, 0
-    for cls in classes:
-        if cls.size < 2:
-            continue
-        c = counts[:, cls]
-        tot = c.sum(axis=1)
-        use = tot > 0
-        e = tot[use, None] / cls.size
-        stat += float(np.sum((c[use] - e) ** 2 / e))
-        dof += (cls.size - 1) * int(use.sum())
-    if dof == 0:
-        return (k // 2) / k, 1.0
-    v2 = max(0.0, stat - dof) / (psi.size * (k - 1))
-    m = k // 2
-    share = (m + math.sqrt(v2 * (k - 1) * m * (k - m))) / k
-    return float(min(share, 1.0)), float(chi2.sf(stat, dof))
+    return _slot_share(chunk, slot, k, classes)
 
 
 def _refine_rate(f0: float, fg: np.ndarray, rg: np.ndarray, rel: float = 0.03) -> float:
